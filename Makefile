@@ -1,0 +1,40 @@
+# strandrisk: `make reproduce` regenerates every figure/table, `make test` runs the tests.
+PYTHON ?= python3.11
+VENV   := .venv
+BIN    := $(VENV)/bin
+PRESET ?= default
+STAMP  := $(VENV)/.installed
+
+.PHONY: setup reproduce test test-slow lab lock data bench clean-figures
+
+setup: $(STAMP)
+
+# Rebuilt only when the lock or the package metadata changes.
+$(STAMP): environment.lock pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade --require-hashes --no-deps -r environment.lock
+	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation -e .
+	$(BIN)/python -m ipykernel install --sys-prefix --name strandrisk --display-name "strandrisk (.venv)" >/dev/null
+	touch $(STAMP)
+
+reproduce: setup
+	$(BIN)/strandrisk reproduce --preset $(PRESET)
+
+test: setup
+	$(BIN)/python -m pytest -m "not slow" -q
+
+test-slow: setup
+	$(BIN)/python -m pytest -m slow -q
+
+lab: setup
+	$(BIN)/jupyter lab --ip=127.0.0.1 --notebook-dir=notebooks --no-browser
+
+# Maintainer targets.
+lock:
+	uv pip compile --python-version 3.11 --generate-hashes requirements.in -o environment.lock
+
+data: setup
+	$(BIN)/python data/build.py
+
+bench: setup
+	$(BIN)/python benchmarks/run_all.py
