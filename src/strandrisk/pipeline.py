@@ -1,0 +1,271 @@
+"""The reproduction pipeline: every numbered notebook through papermill with a preset.
+
+A preset (``notebooks/presets/NAME.yaml``) is one flat mapping of parameter names to
+values. Each notebook receives the preset keys that its ``parameters`` cell declares,
+plus ``figures_dir``, ``results_dir`` and ``preset``, which the pipeline injects. A key
+that no notebook declares is an error before anything runs, as are an unknown preset
+and a notebook without a ``parameters`` cell. Executed copies go to
+``figures/notebooks/`` (never in place) and ``figures/MANIFEST.md`` lists every figure
+and table with the notebook, preset, time and git commit that made it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import os
+import platform
+import re
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from importlib import metadata
+from pathlib import Path
+
+import yaml
+
+from .paths import FIGURES_DIR, NOTEBOOKS_DIR, ROOT
+
+NOTEBOOK_RE = re.compile(r"^\d\d_[A-Za-z0-9_]+\.ipynb$")
+#: Parameters the pipeline injects itself; every notebook may declare them.
+INJECTED = ("figures_dir", "results_dir", "preset")
+#: Libraries whose versions the environment record lists.
+RECORDED_LIBRARIES = (
+    "strandrisk", "jax", "jaxlib", "numpy", "scipy", "xarray", "netCDF4", "dask",
+    "distributed", "pandas", "cartopy", "matplotlib", "cmocean", "shapely", "statsmodels",
+    "papermill", "tqdm",
+)
+#: Files the pipeline writes itself (not products of a notebook).
+OWN_FILES = ("MANIFEST.md", "manifest.json", "ENVIRONMENT.md")
+
+
+class PipelineError(RuntimeError):
+    """A notebook failed, or the run was refused before it started."""
+
+
+@dataclass(frozen=True)
+class NotebookRun:
+    """One planned notebook execution."""
+
+    notebook: Path
+    parameters: dict = field(default_factory=dict)
+
+
+def presets_dir(notebooks_dir: Path = NOTEBOOKS_DIR) -> Path:
+    """The folder that holds the preset YAML files."""
+    return Path(notebooks_dir) / "presets"
+
+
+def available_presets(notebooks_dir: Path = NOTEBOOKS_DIR) -> list[str]:
+    """Names of the presets shipped beside the notebooks."""
+    return sorted(p.stem for p in presets_dir(notebooks_dir).glob("*.yaml"))
+
+
+def load_preset(name: str, notebooks_dir: Path = NOTEBOOKS_DIR) -> dict:
+    """Read a preset by name (``smoke``, ``default``, ``paper``) or by path to a YAML file.
+
+    Raises
+    ------
+    ValueError
+        Unknown preset name (the valid ones are listed), or a file that is not a mapping.
+    """
+    path = Path(name)
+    if path.suffix not in (".yaml", ".yml"):
+        path = presets_dir(notebooks_dir) / f"{name}.yaml"
+    if not path.is_file():
+        raise ValueError(
+            f"unknown preset {name!r}; available: {', '.join(available_presets(notebooks_dir))}"
+        )
+    data = yaml.safe_load(path.read_text()) or {}
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: a preset must be a mapping of parameter names to values")
+    clash = sorted(set(data) & set(INJECTED))
+    if clash:
+        raise ValueError(f"{path}: {clash} are injected by the pipeline and cannot be preset")
+    return data
+
+
+def find_notebooks(notebooks_dir: Path = NOTEBOOKS_DIR) -> list[Path]:
+    """The numbered notebooks ``NN_name.ipynb`` in run order."""
+    return sorted(p for p in Path(notebooks_dir).iterdir() if NOTEBOOK_RE.match(p.name))
+
+
+def declared_parameters(notebook: Path) -> dict:
+    """Parameters declared in a notebook's tagged ``parameters`` cell (name -> default text).
+
+    Raises
+    ------
+    ValueError
+        If the notebook has no cell tagged ``parameters``.
+    """
+    import nbformat
+
+    nb = nbformat.read(str(notebook), as_version=4)
+    tagged = [c for c in nb.cells if "parameters" in c.get("metadata", {}).get("tags", [])]
+    if not tagged:
+        raise ValueError(f"{notebook}: no cell tagged 'parameters' (papermill needs one)")
+    import papermill
+
+    return {k: v["default"] for k, v in papermill.inspect_notebook(str(notebook)).items()}
+
+
+def plan_runs(preset: dict, notebooks: list[Path]) -> list[NotebookRun]:
+    """Match preset keys to the notebooks that declare them; refuse undeclared keys."""
+    runs, used = [], set()
+    for nb in notebooks:
+        declared = declared_parameters(nb)
+        params = {k: v for k, v in preset.items() if k in declared}
+        used.update(params)
+        runs.append(NotebookRun(nb, params))
+    unused = sorted(set(preset) - used)
+    if unused:
+        raise ValueError(f"preset keys declared by no notebook: {', '.join(unused)}")
+    return runs
+
+
+def git_commit(root: Path = ROOT) -> str:
+    """The current commit (with ``+dirty`` if the tree has changes), or ``unknown``."""
+    try:
+        sha = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], cwd=root,
+                             capture_output=True, text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                               cwd=root, capture_output=True, text=True, check=True).stdout
+        return sha + ("+dirty" if dirty.strip() else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def environment_report() -> str:
+    """Markdown record of the interpreter, library versions and JAX devices."""
+    import jax
+
+    lines = ["# Environment of the last pipeline run", "",
+             f"- python: {sys.version.split()[0]} ({platform.platform()})",
+             f"- commit: {git_commit()}"]
+    for lib in RECORDED_LIBRARIES:
+        try:
+            lines.append(f"- {lib}: {metadata.version(lib)}")
+        except metadata.PackageNotFoundError:
+            lines.append(f"- {lib}: not installed")
+    lines.append(f"- jax devices: {', '.join(str(d) for d in jax.devices())}")
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        jax.print_environment_info()
+    lines += ["", "## jax.print_environment_info()", "", "```", buf.getvalue().rstrip(), "```"]
+    return "\n".join(lines) + "\n"
+
+
+def _snapshot(folder: Path) -> dict[str, float]:
+    """Modification times of the product files under ``folder``."""
+    out = {}
+    for p in folder.rglob("*"):
+        rel = p.relative_to(folder).as_posix()
+        if p.is_file() and not rel.startswith("notebooks/") and rel not in OWN_FILES:
+            out[rel] = p.stat().st_mtime_ns
+    return out
+
+
+def _kernel_name() -> str:
+    """The project's kernel if registered (``make setup`` does), else this interpreter's."""
+    from jupyter_client.kernelspec import KernelSpecManager
+
+    return "strandrisk" if "strandrisk" in KernelSpecManager().find_kernel_specs() else "python3"
+
+
+def _failure_message(notebook: Path, err: Exception) -> str:
+    cell = getattr(err, "exec_count", None)
+    ename = getattr(err, "ename", type(err).__name__)
+    evalue = getattr(err, "evalue", str(err))
+    return f"{notebook.name}: cell [{cell}] failed: {ename}: {evalue}"
+
+
+def write_manifest(figures_dir: Path, records: dict) -> None:
+    """Write ``manifest.json`` and the human-readable ``MANIFEST.md``."""
+    (figures_dir / "manifest.json").write_text(json.dumps(records, indent=1, sort_keys=True))
+    rows = ["# Figures and tables", "",
+            "Every product of `make reproduce`, the notebook and preset that made it.", "",
+            "| file | notebook | preset | notebook run time (s) | commit | made at (UTC) |",
+            "|---|---|---|---|---|---|"]
+    for name, r in sorted(records.items(), key=lambda kv: (kv[1]["notebook"], kv[0])):
+        rows.append(f"| `{name}` | {r['notebook']} | {r['preset']} | {r['seconds']:.1f} | "
+                    f"{r['commit']} | {r['made_at']} |")
+    (figures_dir / "MANIFEST.md").write_text("\n".join(rows) + "\n")
+
+
+def run_pipeline(preset: str = "default", *, figures_dir: Path = FIGURES_DIR,
+                 notebooks_dir: Path = NOTEBOOKS_DIR, only: list[str] | None = None,
+                 progress: bool = True, kernel_name: str | None = None) -> Path:
+    """Execute every numbered notebook with ``preset``; return the manifest path.
+
+    Parameters
+    ----------
+    preset : str
+        A preset name or a path to a preset YAML file.
+    figures_dir : Path
+        Where figures, tables, executed notebooks (``notebooks/``), intermediate data
+        (``data/``) and the manifest go.
+    only : list of str, optional
+        Run only the notebooks whose names start with one of these prefixes (e.g.
+        ``["02"]``); the preset is still checked against all notebooks.
+
+    Raises
+    ------
+    ValueError
+        Before anything runs: unknown preset, missing ``parameters`` cell, preset key
+        declared by no notebook.
+    PipelineError
+        At the first failing notebook, naming it and the failing cell.
+    """
+    import papermill
+    from tqdm.auto import tqdm
+
+    values = load_preset(preset, notebooks_dir)
+    name = Path(preset).stem
+    notebooks = find_notebooks(notebooks_dir)
+    if not notebooks:
+        raise ValueError(f"{notebooks_dir}: no numbered notebooks (NN_name.ipynb)")
+    runs = plan_runs(values, notebooks)
+    if only:
+        runs = [r for r in runs if any(r.notebook.name.startswith(o) for o in only)]
+        if not runs:
+            raise ValueError(f"no notebook matches {only}; have "
+                             f"{', '.join(n.name for n in notebooks)}")
+    figures_dir = Path(figures_dir).resolve()
+    executed_dir = figures_dir / "notebooks"
+    results_dir = figures_dir / "data"
+    for d in (executed_dir, results_dir):
+        d.mkdir(parents=True, exist_ok=True)
+    (figures_dir / "ENVIRONMENT.md").write_text(environment_report())
+    manifest_json = figures_dir / "manifest.json"
+    records = json.loads(manifest_json.read_text()) if manifest_json.is_file() else {}
+    commit = git_commit()
+    kernel = kernel_name or _kernel_name()
+    env_backend = os.environ.setdefault("MPLBACKEND", "Agg")
+    bar = tqdm(runs, desc=f"reproduce [{name}]", unit="notebook", disable=not progress)
+    for run in bar:
+        bar.set_postfix_str(run.notebook.name)
+        params = {**run.parameters, "figures_dir": str(figures_dir),
+                  "results_dir": str(results_dir), "preset": name}
+        before = _snapshot(figures_dir)
+        t0 = time.perf_counter()
+        try:
+            papermill.execute_notebook(
+                str(run.notebook), str(executed_dir / run.notebook.name), parameters=params,
+                kernel_name=kernel, cwd=str(run.notebook.parent), progress_bar=False,
+                log_output=False,
+            )
+        except papermill.PapermillExecutionError as err:
+            raise PipelineError(_failure_message(run.notebook, err)) from None
+        seconds = time.perf_counter() - t0
+        after = _snapshot(figures_dir)
+        made_at = time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())
+        for rel, mtime in after.items():
+            if before.get(rel) != mtime:
+                records[rel] = {"notebook": run.notebook.name, "preset": name,
+                                "seconds": round(seconds, 1), "commit": commit,
+                                "made_at": made_at}
+        write_manifest(figures_dir, records)
+    del env_backend
+    return figures_dir / "MANIFEST.md"

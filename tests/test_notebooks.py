@@ -1,0 +1,44 @@
+"""Every numbered notebook runs end to end with the smoke preset, with no network.
+
+Notebooks must also be committed without outputs and without function definitions.
+"""
+
+import json
+import re
+
+import pytest
+
+from strandrisk import pipeline
+from strandrisk.paths import NOTEBOOKS_DIR
+
+NOTEBOOKS = pipeline.find_notebooks(NOTEBOOKS_DIR)
+
+
+@pytest.mark.parametrize("nb", NOTEBOOKS, ids=lambda p: p.name)
+def test_notebook_is_clean(nb):
+    cells = json.loads(nb.read_text())["cells"]
+    code = [c for c in cells if c["cell_type"] == "code"]
+    assert all(not c.get("outputs") and c.get("execution_count") is None for c in code)
+    src = "\n".join("".join(c["source"]) for c in code)
+    assert not re.search(r"^\s*(def|class)\s", src, re.M), "move functions into the package"
+    assert "parameters" in code[0]["metadata"].get("tags", []), "first code cell: parameters"
+
+
+def test_presets_match_notebooks():
+    for name in ("smoke", "default", "paper"):
+        pipeline.plan_runs(pipeline.load_preset(name), NOTEBOOKS)
+
+
+@pytest.mark.skipif(not NOTEBOOKS, reason="no numbered notebook yet")
+def test_smoke_pipeline_offline(tmp_path, monkeypatch):
+    # Networking made impossible: any HTTP(S) client goes to a closed port.
+    for var in ("http_proxy", "https_proxy", "HTTP_PROXY", "HTTPS_PROXY"):
+        monkeypatch.setenv(var, "http://127.0.0.1:9")
+    monkeypatch.setenv("NO_PROXY", "")
+    monkeypatch.setenv("no_proxy", "")
+    manifest = pipeline.run_pipeline("smoke", figures_dir=tmp_path, progress=False)
+    records = json.loads((tmp_path / "manifest.json").read_text())
+    made = {r["notebook"] for r in records.values()}
+    # every notebook produced at least one figure or table
+    assert made == {nb.name for nb in NOTEBOOKS}
+    assert manifest.is_file()

@@ -1,0 +1,102 @@
+"""The papermill pipeline: refusals before anything runs, failures named, the manifest."""
+
+import json
+from pathlib import Path
+
+import nbformat
+import pytest
+import yaml
+
+from strandrisk import pipeline
+
+
+def _notebook(path: Path, params_src: str | None, body: str) -> None:
+    nb = nbformat.v4.new_notebook()
+    if params_src is not None:
+        cell = nbformat.v4.new_code_cell(params_src)
+        cell.metadata["tags"] = ["parameters"]
+        nb.cells.append(cell)
+    nb.cells.append(nbformat.v4.new_code_cell(body))
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
+                                 "language": "python"}
+    nbformat.write(nb, str(path))
+
+
+@pytest.fixture()
+def project(tmp_path):
+    nbs = tmp_path / "notebooks"
+    (nbs / "presets").mkdir(parents=True)
+    params = ('figures_dir = "../figures"  # output folder\n'
+              'results_dir = "../figures/data"  # intermediate data\n'
+              'preset = "default"  # preset name\n'
+              'n_points = 3  # number of points [-]\n')
+    body = ("from pathlib import Path\n"
+            "Path(figures_dir, f'points_{n_points}.txt').write_text(str(list(range(n_points))))\n"
+            "Path(results_dir, 'n.json').write_text(str(n_points))\n")
+    _notebook(nbs / "01_first.ipynb", params, body)
+    _notebook(nbs / "02_second.ipynb", params.replace("n_points = 3", "scale = 1.0"),
+              "from pathlib import Path\n"
+              "n = int(Path(results_dir, 'n.json').read_text())\n"
+              "Path(figures_dir, 'table.csv').write_text(f'n,scale\\n{n},{scale}\\n')\n")
+    _notebook(nbs / "helper_not_numbered.ipynb", None, "raise RuntimeError('must not run')")
+    (nbs / "presets" / "smoke.yaml").write_text(yaml.safe_dump({"n_points": 5, "scale": 2.0}))
+    return tmp_path
+
+
+def test_runs_in_order_writes_products_and_manifest(project):
+    figs = project / "figures"
+    manifest = pipeline.run_pipeline("smoke", figures_dir=figs,
+                                     notebooks_dir=project / "notebooks", progress=False,
+                                     kernel_name="python3")
+    assert (figs / "points_5.txt").read_text() == "[0, 1, 2, 3, 4]"
+    # the second notebook read what the first wrote: order and shared results_dir
+    assert (figs / "table.csv").read_text() == "n,scale\n5,2.0\n"
+    # executed copies beside the figures, never in place
+    assert (figs / "notebooks" / "01_first.ipynb").is_file()
+    src = nbformat.read(str(project / "notebooks" / "01_first.ipynb"), as_version=4)
+    assert all(not c.get("outputs") for c in src.cells if c.cell_type == "code")
+    records = json.loads((figs / "manifest.json").read_text())
+    assert records["points_5.txt"]["notebook"] == "01_first.ipynb"
+    assert records["table.csv"]["notebook"] == "02_second.ipynb"
+    assert records["table.csv"]["preset"] == "smoke"
+    assert "table.csv" in manifest.read_text()
+    assert "jax" in (figs / "ENVIRONMENT.md").read_text()
+
+
+def test_unknown_preset_lists_valid_ones(project):
+    with pytest.raises(ValueError, match="unknown preset 'nope'.*smoke"):
+        pipeline.run_pipeline("nope", figures_dir=project / "f",
+                              notebooks_dir=project / "notebooks", progress=False)
+    assert not (project / "f").exists()
+
+
+def test_undeclared_key_refused_before_running(project):
+    (project / "notebooks" / "presets" / "bad.yaml").write_text("n_points: 2\nn_pionts: 3\n")
+    with pytest.raises(ValueError, match="declared by no notebook: n_pionts"):
+        pipeline.run_pipeline("bad", figures_dir=project / "f",
+                              notebooks_dir=project / "notebooks", progress=False)
+    assert not (project / "f").exists()
+
+
+def test_missing_parameters_cell_refused(project):
+    _notebook(project / "notebooks" / "03_third.ipynb", None, "x = 1")
+    with pytest.raises(ValueError, match="03_third.ipynb: no cell tagged 'parameters'"):
+        pipeline.run_pipeline("smoke", figures_dir=project / "f",
+                              notebooks_dir=project / "notebooks", progress=False)
+
+
+def test_failing_notebook_named_with_cell_and_later_ones_not_run(project):
+    nbs = project / "notebooks"
+    _notebook(nbs / "01_first.ipynb", 'figures_dir = "."\nresults_dir = "."\npreset = "x"\n'
+              "n_points = 1\n", "1 / 0")
+    with pytest.raises(pipeline.PipelineError, match=r"01_first.ipynb: cell \[\d+\] failed: "
+                       "ZeroDivisionError"):
+        pipeline.run_pipeline("smoke", figures_dir=project / "f", notebooks_dir=nbs,
+                              progress=False, kernel_name="python3")
+    assert not (project / "f" / "table.csv").exists()
+
+
+def test_injected_names_cannot_be_preset(project):
+    (project / "notebooks" / "presets" / "inj.yaml").write_text("figures_dir: /tmp\n")
+    with pytest.raises(ValueError, match="injected by the pipeline"):
+        pipeline.load_preset("inj", project / "notebooks")
