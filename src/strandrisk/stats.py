@@ -57,3 +57,69 @@ def wilson_interval(k, n, confidence: float = 0.95):
 def significance_stars(p: float) -> str:
     """``***`` p < 0.001, ``**`` p < 0.01, ``*`` p < 0.05, else empty (paper's Table I)."""
     return "***" if p < 1e-3 else "**" if p < 1e-2 else "*" if p < 0.05 else ""
+
+
+#: The paper's Table I: stranding % and success % per controller (1146 missions).
+PAPER_TABLE_ONE = {
+    "MTR": (0.96, 37.26),
+    "Switch-MTR": (1.31, 37.17),
+    "SmallDist-MTR": (1.92, 33.16),
+    "Switch-MTR-no-Obs": (2.53, 36.82),
+    "MTR-no-Obs": (4.71, 36.91),
+    "Floating": (4.89, 2.53),
+}
+
+
+def outcome_table(results, baseline: str = "MTR-no-Obs", confidence: float = 0.95):
+    """The paper's Table I from benchmark records.
+
+    Parameters
+    ----------
+    results : pandas.DataFrame
+        `strandrisk.benchmark.load_results` rows (``controller``, ``outcome``).
+    baseline : str
+        The controller every stranding rate is tested against (one-sided z test).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per controller (paper order first): runs, stranded / success / timeout /
+        left-region percentages with Wilson intervals, z and p against the baseline,
+        significance stars, and the paper's stranding and success percentages.
+    """
+    import pandas as pd
+
+    counts = (results.groupby(["controller", "outcome"]).size().unstack(fill_value=0))
+    for col in ("success", "stranded", "timeout", "left_region"):
+        if col not in counts:
+            counts[col] = 0
+    n = counts[["success", "stranded", "timeout", "left_region"]].sum(axis=1)
+    if baseline not in counts.index:
+        raise ValueError(f"baseline controller {baseline!r} has no runs; have "
+                         f"{', '.join(counts.index)}")
+    order = [c for c in PAPER_TABLE_ONE if c in counts.index]
+    order += sorted(c for c in counts.index if c not in PAPER_TABLE_ONE)
+    rows = []
+    for c in order:
+        k_s, k_ok = int(counts.at[c, "stranded"]), int(counts.at[c, "success"])
+        lo, hi = wilson_interval(k_s, int(n[c]), confidence)
+        slo, shi = wilson_interval(k_ok, int(n[c]), confidence)
+        if c == baseline:
+            z, p = np.nan, np.nan
+        else:
+            z, p = stranding_z_test(int(counts.at[baseline, "stranded"]), int(n[baseline]),
+                                    k_s, int(n[c]))
+        paper = PAPER_TABLE_ONE.get(c, (np.nan, np.nan))
+        rows.append({
+            "controller": c, "runs": int(n[c]),
+            "stranded_pct": 100 * k_s / n[c], "stranded_lo_pct": 100 * float(lo),
+            "stranded_hi_pct": 100 * float(hi),
+            "success_pct": 100 * k_ok / n[c], "success_lo_pct": 100 * float(slo),
+            "success_hi_pct": 100 * float(shi),
+            "timeout_pct": 100 * int(counts.at[c, "timeout"]) / n[c],
+            "left_region_pct": 100 * int(counts.at[c, "left_region"]) / n[c],
+            "z_vs_baseline": z, "p_vs_baseline": p,
+            "stars": "" if c == baseline else significance_stars(p),
+            "paper_stranded_pct": paper[0], "paper_success_pct": paper[1],
+        })
+    return pd.DataFrame(rows).set_index("controller")
