@@ -1,0 +1,314 @@
+"""The closed-loop controller benchmark (the paper's Table I), resumable and on Dask.
+
+Each mission is one task: its controllers share the mission's truth, forecasts and HJ
+solves (`controllers.SolveCache`) and each yields one record per (mission,
+controller). Records go to a results store, a folder:
+
+``store.json``
+    what the store holds: preset, settings, a hash of the mission set and of the
+    package's code. A store made by anything else is refused (never mixed).
+``missions.nc``
+    the mission set the records refer to.
+``records/m00012.json``
+    the records of mission 12, written atomically (temporary file + rename) when the
+    mission is done. A kill loses at most the missions in flight, which a rerun
+    recomputes; nothing is duplicated or half-written.
+
+The simulation domain of a mission is its fixed-size box (``missions.mission_box``),
+inside the paper's region: a vessel that leaves the box is counted as having left the
+region.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+
+from .controllers import (
+    CONTROLLERS,
+    DistanceMap,
+    SolveCache,
+    controller_spec,
+    distance_map,
+    make_controller,
+)
+from .grid import Region
+from .missions import MISSION
+from .schema import OUTCOME_FLAGS
+
+FLAG_NAMES = {v: k for k, v in OUTCOME_FLAGS.items()}
+RECORD_COLUMNS = (
+    MISSION, "controller", "outcome", "end_time", "end_lon", "end_lat",
+    "min_distance_km", "time_near_obstacle_h", "thrust_integral_m",
+    "planning_s", "simulate_s", "n_solves",
+)
+
+
+@dataclass(frozen=True)
+class BenchmarkSettings:
+    """How each mission is flown (defaults: the paper's)."""
+
+    controllers: tuple = tuple(CONTROLLERS)
+    u_max_mps: float = 0.1
+    dt_s: float = 600.0  # act every 10 minutes
+    forecast_hours: float = 120.0  # 5-day forecasts, replanned daily
+
+    def __post_init__(self):
+        for name in self.controllers:
+            controller_spec(name)
+
+
+def code_version() -> str:
+    """A hash of the package's source: results of different code are never mixed."""
+    h = hashlib.sha256()
+    for p in sorted(Path(__file__).parent.rglob("*.py")):
+        h.update(p.name.encode())
+        h.update(p.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _mission_hash(missions: xr.Dataset) -> str:
+    df = missions.to_dataframe().reset_index()
+    return hashlib.sha256(pd.util.hash_pandas_object(df, index=False).values.tobytes()
+                          ).hexdigest()[:16]
+
+
+def _box(m: dict) -> Region:
+    return Region(m["box_lon_min"], m["box_lon_max"], m["box_lat_min"], m["box_lat_max"])
+
+
+def fly_mission(mission: dict, settings: BenchmarkSettings, source, obstacles: xr.Dataset,
+                *, save_every: int | None = None) -> dict:
+    """Fly every controller of ``settings`` on one mission.
+
+    Parameters
+    ----------
+    mission : dict
+        A row of the mission set (see `strandrisk.missions.draw_mission`).
+    source
+        Current source with ``hindcast`` (truth the vessel moves in) and ``forecast``
+        (what it plans on).
+    obstacles : xr.Dataset
+        Obstacles with ``distance_km`` over (at least) the mission box.
+    save_every : int, optional
+        Keep trajectories every this many steps (for plots).
+
+    Returns
+    -------
+    dict
+        controller name -> (`simulate` result Dataset of the one vessel, planning
+        seconds, simulation seconds, number of HJ solves it triggered).
+    """
+    from .simulation import simulate
+
+    box = _box(mission)
+    obs = obstacles.sel(lon=slice(box.lon_min - 1e-6, box.lon_max + 1e-6),
+                        lat=slice(box.lat_min - 1e-6, box.lat_max + 1e-6))
+    t0 = np.datetime64(mission["t_start"], "s")
+    t_end = np.datetime64(mission["t_final"], "s")
+    target = (mission["target_lon"], mission["target_lat"], mission["target_radius_deg"])
+    truth = source.hindcast(t0, t_end, box)
+    cache = SolveCache(source, box, target, obs, u_max_mps=settings.u_max_mps,
+                       forecast_hours=settings.forecast_hours)
+    dmap: DistanceMap = distance_map(obs)
+    flown = {}
+    for name in settings.controllers:
+        ctrl = make_controller(name, cache, dmap)
+        solve_before, n_before = cache.solve_seconds, cache.n_solves
+        t_sim = time.perf_counter()
+        res = simulate(truth, np.array([mission["start_lon"]]), np.array([mission["start_lat"]]),
+                       t0, duration=t_end - t0, dt=np.timedelta64(int(settings.dt_s), "s"),
+                       obstacles=obs, region=tuple(box), target=target, controller=ctrl,
+                       save_every=save_every, progress=False)
+        elapsed = time.perf_counter() - t_sim
+        planning = cache.solve_seconds - solve_before
+        flown[name] = (res, planning, elapsed - planning, cache.n_solves - n_before)
+    return flown
+
+
+def run_mission(mission: dict, settings: BenchmarkSettings, source,
+                obstacles: xr.Dataset) -> list[dict]:
+    """`fly_mission`, reduced to one record per controller (the results-store rows)."""
+    records = []
+    for name, (res, planning, simulating, n_solves) in fly_mission(
+            mission, settings, source, obstacles).items():
+        r = res.isel(particle=0)
+        records.append({
+            MISSION: int(mission[MISSION]), "controller": name,
+            "outcome": FLAG_NAMES[int(r["outcome"])],
+            "end_time": str(np.datetime64(r["end_time"].values, "s")),
+            "end_lon": float(r["end_lon"]), "end_lat": float(r["end_lat"]),
+            "min_distance_km": float(r["min_distance_km"]),
+            "time_near_obstacle_h": float(r["time_near_obstacle_h"]),
+            "thrust_integral_m": float(r["thrust_integral_m"]),
+            "planning_s": planning, "simulate_s": simulating, "n_solves": n_solves,
+        })
+    return records
+
+
+class ResultsStore:
+    """A folder of per-mission record files; see the module docstring."""
+
+    def __init__(self, path, *, preset: str, settings: BenchmarkSettings,
+                 missions: xr.Dataset):
+        self.path = Path(path)
+        self.records_dir = self.path / "records"
+        self.meta = {
+            "preset": preset,
+            "settings": dataclasses.asdict(settings),
+            "missions": _mission_hash(missions),
+            "code_version": code_version(),
+        }
+        meta_path = self.path / "store.json"
+        if meta_path.is_file():
+            have = json.loads(meta_path.read_text())
+            diff = [k for k in self.meta if have.get(k) != json.loads(json.dumps(self.meta[k]))]
+            if diff:
+                raise ValueError(
+                    f"{self.path}: results store was made with a different {', '.join(diff)} "
+                    f"(store: {', '.join(f'{k}={have.get(k)}' for k in diff if k != 'settings')})"
+                    f"; refusing to mix. Start fresh with another --results path or delete "
+                    f"{self.path}")
+        else:
+            self.records_dir.mkdir(parents=True, exist_ok=True)
+            _atomic_write(self.path / "missions.nc", missions.to_netcdf())
+            _atomic_write(meta_path, json.dumps(self.meta, indent=1).encode())
+        self.records_dir.mkdir(parents=True, exist_ok=True)
+
+    def done(self) -> set[int]:
+        """Missions whose records are all stored."""
+        return {int(p.stem[1:]) for p in self.records_dir.glob("m*.json")}
+
+    def write(self, mission: int, records: list[dict]) -> None:
+        """Store one mission's records atomically."""
+        _atomic_write(self.records_dir / f"m{mission:05d}.json",
+                      json.dumps(records, indent=0).encode())
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def load_results(path) -> pd.DataFrame:
+    """One row per finished (mission, controller) run of a results store.
+
+    Columns: mission, controller, outcome (``timeout``/``success``/``stranded``/
+    ``left_region``), end_time (datetime64), end_lon, end_lat, min_distance_km,
+    time_near_obstacle_h, thrust_integral_m, planning_s, simulate_s, n_solves.
+    """
+    path = Path(path)
+    if not (path / "store.json").is_file():
+        raise ValueError(f"{path}: not a results store (no store.json)")
+    rows = []
+    for p in sorted((path / "records").glob("m*.json")):
+        rows.extend(json.loads(p.read_text()))
+    df = pd.DataFrame(rows, columns=list(RECORD_COLUMNS))
+    df["end_time"] = pd.to_datetime(df["end_time"])
+    order = {n: i for i, n in enumerate(CONTROLLERS)}
+    df = df.sort_values([MISSION, "controller"], key=lambda s: s.map(order) if
+                        s.name == "controller" else s).reset_index(drop=True)
+    return df
+
+
+def local_client(n_workers: int | None = None):
+    """A Dask `LocalCluster` client bound to 127.0.0.1 (dashboard too)."""
+    from dask.distributed import Client, LocalCluster
+
+    n = n_workers or max(1, (os.cpu_count() or 1))
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                           host="127.0.0.1", dashboard_address="127.0.0.1:0")
+    return Client(cluster)
+
+
+def run_benchmark(missions: xr.Dataset, source, obstacles: xr.Dataset, results, *,
+                  preset: str = "custom", settings: BenchmarkSettings = BenchmarkSettings(),
+                  client=None, progress: bool = True) -> pd.DataFrame:
+    """Fly every (mission, controller) pair, resuming from ``results``.
+
+    Parameters
+    ----------
+    missions : xr.Dataset
+        From `strandrisk.missions.generate_missions`.
+    source
+        Current source (truth and forecasts).
+    obstacles : xr.Dataset
+        Region obstacles with ``distance_km``.
+    results : path
+        Results store folder (created, or resumed when it matches).
+    client : dask.distributed.Client, optional
+        Runs missions as tasks on it; ``None`` runs them in this process, in order.
+
+    Returns
+    -------
+    pandas.DataFrame
+        `load_results` of the store.
+    """
+    from tqdm.auto import tqdm
+
+    store = ResultsStore(results, preset=preset, settings=settings, missions=missions)
+    done = store.done()
+    rows = missions.to_dataframe().reset_index()
+    todo = [r._asdict() if hasattr(r, "_asdict") else dict(r)
+            for _, r in rows.iterrows() if int(r[MISSION]) not in done]
+    bar = tqdm(total=len(rows), initial=len(rows) - len(todo), desc="benchmark",
+               unit="mission", disable=not progress)
+    if client is None:
+        for m in todo:
+            store.write(int(m[MISSION]), run_mission(m, settings, source, obstacles))
+            bar.update()
+    else:
+        from dask.distributed import as_completed
+
+        obs = client.scatter(obstacles, broadcast=True)
+        futures = {client.submit(run_mission, m, settings, source, obs, pure=False):
+                   int(m[MISSION]) for m in todo}
+        for fut in as_completed(futures):
+            store.write(futures[fut], fut.result())
+            bar.update()
+    bar.close()
+    return load_results(results)
+
+
+def main(args) -> int:
+    """``strandrisk benchmark``: missions + closed-loop runs of a preset, resumable."""
+    from . import scenario
+
+    cfg = scenario.from_preset(args.preset)
+    results = Path(args.results)
+    source = cfg.source()
+    obstacles = cfg.obstacles()
+    settings = cfg.benchmark_settings(controllers=args.controllers)
+    missions_path = results / "missions.nc"
+    if missions_path.is_file():
+        missions = xr.load_dataset(missions_path)
+    else:
+        from .missions import generate_missions
+
+        missions = generate_missions(cfg.mission_settings(), source, obstacles)
+    client = None
+    if args.scheduler != "serial":
+        from dask.distributed import Client
+
+        client = Client(args.scheduler) if args.scheduler else local_client(args.workers)
+    try:
+        df = run_benchmark(missions, source, obstacles, results, preset=cfg.name,
+                           settings=settings, client=client)
+    finally:
+        if client is not None:
+            client.close()
+    print(f"{len(df)} records in {results}")
+    return 0

@@ -1,0 +1,243 @@
+"""The paper's six controllers behind the simulator's controller hook.
+
+Every controller replans when a new forecast is issued (daily) and acts every 10
+minutes through `strandrisk.simulation.simulate` (the ``Controller`` protocol there):
+``plan(t, t_ref)`` runs on the host at the start and at each replan time and returns a
+pytree of arrays whose shapes never change for a given box, and the static
+``thrust(params, lon, lat, t_s)`` is the jit-traced feedback law.
+
+=====================  =========  ==============  =========================
+name                   obstacles  disturbance     safety switch (20 km)
+=====================  =========  ==============  =========================
+``Floating``           --         --              --   (u = 0)
+``MTR-no-Obs``         no         0               no
+``Switch-MTR-no-Obs``  no         0               yes
+``MTR``                yes        0               no
+``Switch-MTR``         yes        0               yes
+``SmallDist-MTR``      yes        0.05 m/s        no
+=====================  =========  ==============  =========================
+
+Controllers that plan on the same forecast with the same obstacles and disturbance
+share one HJ solve through a `SolveCache` (the switch only changes the feedback law).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import jax.numpy as jnp
+import numpy as np
+import xarray as xr
+
+from .grid import M_PER_DEG
+from .schema import LAT, LON
+
+DAY = np.timedelta64(1, "D")
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """What distinguishes the paper's controllers."""
+
+    name: str
+    hj: bool = True  # plans with HJ-MTR; False: floats
+    use_obstacles: bool = False
+    disturbance_mps: float = 0.0
+    switch_km: float | None = None  # reactive safety switch threshold, None = off
+
+
+#: The controllers of the paper's Table I, in its order.
+CONTROLLERS: dict[str, ControllerSpec] = {
+    s.name: s
+    for s in (
+        ControllerSpec("MTR", use_obstacles=True),
+        ControllerSpec("Switch-MTR", use_obstacles=True, switch_km=20.0),
+        ControllerSpec("SmallDist-MTR", use_obstacles=True, disturbance_mps=0.05),
+        ControllerSpec("Switch-MTR-no-Obs", switch_km=20.0),
+        ControllerSpec("MTR-no-Obs"),
+        ControllerSpec("Floating", hj=False),
+    )
+}
+
+
+def controller_spec(name: str) -> ControllerSpec:
+    """Look a controller up by name; a clear error lists the valid names."""
+    try:
+        return CONTROLLERS[name]
+    except KeyError:
+        raise ValueError(
+            f"unknown controller {name!r}; valid: {', '.join(CONTROLLERS)}"
+        ) from None
+
+
+class DistanceMap(NamedTuple):
+    """The obstacle distance map of the box as JAX arrays (for the safety switch)."""
+
+    distance_km: jnp.ndarray  # (lat, lon)
+    lat: jnp.ndarray
+    lon: jnp.ndarray
+
+
+def distance_map(obstacles: xr.Dataset) -> DistanceMap:
+    """`DistanceMap` from a `load_obstacles` Dataset (cropped to the box)."""
+    return DistanceMap(jnp.asarray(obstacles["distance_km"].values, dtype=jnp.float32),
+                       jnp.asarray(obstacles[LAT].values, dtype=jnp.float32),
+                       jnp.asarray(obstacles[LON].values, dtype=jnp.float32))
+
+
+def _bilinear_with_gradient(dm: DistanceMap, lon, lat):
+    """Distance (km) and its gradient (km per metre east, north) at points; clamped."""
+    dlat = dm.lat[1] - dm.lat[0]
+    dlon = dm.lon[1] - dm.lon[0]
+    fy = jnp.clip((lat - dm.lat[0]) / dlat, 0.0, dm.lat.size - 1.000001)
+    fx = jnp.clip((lon - dm.lon[0]) / dlon, 0.0, dm.lon.size - 1.000001)
+    iy, ix = jnp.floor(fy).astype(jnp.int32), jnp.floor(fx).astype(jnp.int32)
+    wy, wx = fy - iy, fx - ix
+    d = dm.distance_km
+    d00, d01 = d[iy, ix], d[iy, ix + 1]
+    d10, d11 = d[iy + 1, ix], d[iy + 1, ix + 1]
+    val = (1 - wy) * ((1 - wx) * d00 + wx * d01) + wy * ((1 - wx) * d10 + wx * d11)
+    ddx = (1 - wy) * (d01 - d00) + wy * (d11 - d10)  # per cell in lon
+    ddy = (1 - wx) * (d10 - d00) + wx * (d11 - d01)  # per cell in lat
+    gx = ddx / (dlon * M_PER_DEG * jnp.cos(jnp.deg2rad(lat)))
+    gy = ddy / (dlat * M_PER_DEG)
+    return val, gx, gy
+
+
+def switch_thrust(dm: DistanceMap, switch_km, u_max_mps, lon, lat, ux, uy):
+    """Replace ``(ux, uy)`` by full thrust up the distance gradient where closer than
+    ``switch_km`` to an obstacle (the paper's reactive safety switch).
+
+    Where the distance map is flat (gradient 0, e.g. deep inside an obstacle cell block)
+    the planned thrust is kept. ``switch_km <= 0`` disables the switch.
+    """
+    d, gx, gy = _bilinear_with_gradient(dm, lon, lat)
+    norm = jnp.hypot(gx, gy)
+    on = (d < switch_km) & (norm > 0)
+    safe = jnp.where(norm > 0, norm, 1.0)
+    return (jnp.where(on, u_max_mps * gx / safe, ux),
+            jnp.where(on, u_max_mps * gy / safe, uy))
+
+
+class HJParams(NamedTuple):
+    """Arrays an HJ controller's feedback law needs (fixed shapes per box)."""
+
+    plan: object  # strandrisk.reachability.Plan
+    distance: DistanceMap
+    switch_km: jnp.ndarray  # scalar; <= 0 disables the switch
+    u_max_mps: jnp.ndarray  # scalar
+
+
+class SolveCache:
+    """One HJ solve per (forecast issue time, obstacles used, disturbance).
+
+    Controllers of one mission share it, so MTR and Switch-MTR (and MTR-no-Obs and
+    Switch-MTR-no-Obs) plan on the very same value function.
+    """
+
+    def __init__(self, source, box, target, obstacles, *, u_max_mps: float,
+                 forecast_hours: float | None = None):
+        self.source, self.box, self.target = source, tuple(box), tuple(target)
+        self.obstacles, self.u_max_mps = obstacles, float(u_max_mps)
+        self.forecast_hours = forecast_hours
+        self._solutions: dict = {}
+        self.solve_seconds = 0.0
+        self.n_solves = 0
+
+    def solution(self, issued: np.datetime64, use_obstacles: bool, disturbance_mps: float):
+        """The `solve_mtr` Dataset on the forecast issued at ``issued``."""
+        import time
+
+        from .reachability import solve_mtr
+
+        key = (np.datetime64(issued, "s"), bool(use_obstacles), float(disturbance_mps))
+        if key not in self._solutions:
+            t0 = time.perf_counter()
+            fc = self.source.forecast(issued, self.box)
+            if self.forecast_hours is not None:
+                fc = fc.sel(time=slice(None, fc.time.values[0]
+                                       + np.timedelta64(int(self.forecast_hours), "h")))
+            self._solutions[key] = solve_mtr(
+                fc, self.target, u_max_mps=self.u_max_mps,
+                obstacles=self.obstacles if use_obstacles else None,
+                disturbance_mps=disturbance_mps)
+            self.solve_seconds += time.perf_counter() - t0
+            self.n_solves += 1
+            # Keep only the solves of the newest issue time: older ones are never reused.
+            for k in [k for k in self._solutions if k[0] < key[0]]:
+                del self._solutions[k]
+        return self._solutions[key]
+
+
+def latest_issue_time(t: np.datetime64) -> np.datetime64:
+    """The most recent daily 00 UTC forecast issue time at or before ``t``."""
+    return np.datetime64(t, "D").astype("datetime64[s]")
+
+
+class HJController:
+    """An HJ-MTR controller (with or without obstacles, switch, disturbance).
+
+    Parameters
+    ----------
+    spec : ControllerSpec
+    cache : SolveCache
+        Shared by the controllers of one mission.
+    distance : DistanceMap
+        The box's obstacle distance map (used only with the switch).
+    """
+
+    replan_interval = DAY
+
+    def __init__(self, spec: ControllerSpec, cache: SolveCache, distance: DistanceMap):
+        self.spec, self.cache, self.distance = spec, cache, distance
+        self.u_max_mps = cache.u_max_mps
+        self.name = spec.name
+
+    def plan(self, t, t_ref):
+        """Solve (or reuse) HJ-MTR on the forecast issued most recently at or before ``t``."""
+        from .reachability import plan_from_solution
+
+        sol = self.cache.solution(latest_issue_time(t), self.spec.use_obstacles,
+                                  self.spec.disturbance_mps)
+        switch = self.spec.switch_km if self.spec.switch_km is not None else -1.0
+        return HJParams(plan_from_solution(sol, t_ref), self.distance,
+                        jnp.float32(switch), jnp.float32(self.u_max_mps))
+
+    @staticmethod
+    def thrust(params: HJParams, lon, lat, t_s):
+        """u* = -u_max grad J*/|grad J*| (paper), then the optional safety switch."""
+        from .reachability import policy_thrust
+
+        ux, uy = policy_thrust(params.plan, lon, lat, t_s)
+        return switch_thrust(params.distance, params.switch_km, params.u_max_mps,
+                             lon, lat, ux, uy)
+
+
+class FloatingController:
+    """u = 0: drifts with the current (the paper's Floating baseline)."""
+
+    replan_interval = None
+    name = "Floating"
+
+    def __init__(self, u_max_mps: float = 0.1):
+        self.u_max_mps = float(u_max_mps)
+
+    def plan(self, t, t_ref):
+        """Nothing to plan."""
+        return jnp.zeros(())
+
+    @staticmethod
+    def thrust(params, lon, lat, t_s):
+        """Zero thrust."""
+        zero = jnp.zeros_like(lon)
+        return zero, zero
+
+
+def make_controller(name: str, cache: SolveCache, distance: DistanceMap):
+    """Build the named controller for one mission."""
+    spec = controller_spec(name)
+    if not spec.hj:
+        return FloatingController(cache.u_max_mps)
+    return HJController(spec, cache, distance)
+
