@@ -164,9 +164,8 @@ class SolveCache:
                 disturbance_mps=disturbance_mps)
             self.solve_seconds += time.perf_counter() - t0
             self.n_solves += 1
-            # Keep only the solves of the newest issue time: older ones are never reused.
-            for k in [k for k in self._solutions if k[0] < key[0]]:
-                del self._solutions[k]
+            # All of a mission's solves are kept (controllers fly one after another, each
+            # over the whole mission): ~10 issue times x 3 variants, a few MB each.
         return self._solutions[key]
 
 

@@ -1,0 +1,122 @@
+"""Figures of the mission set and the controller benchmark (notebooks 04-06)."""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+from ..controllers import CONTROLLERS
+from ..grid import PAPER_REGION, Region
+
+#: One colour per controller, stable across figures.
+CONTROLLER_COLOURS = dict(zip(CONTROLLERS, ("tab:green", "tab:olive", "tab:cyan",
+                                            "tab:orange", "tab:red", "tab:gray")))
+OUTCOME_COLOURS = {"success": "tab:green", "stranded": "tab:red", "timeout": "tab:gray",
+                   "left_region": "tab:purple"}
+
+
+def _map(region, ax=None, title=None):
+    from .maps import map_axes
+
+    ax = map_axes(tuple(region), ax=ax)
+    if title:
+        ax.set_title(title, fontsize=10)
+    return ax
+
+
+def plot_missions(missions, obstacles, *, region=PAPER_REGION, ax=None, title=None):
+    """Map of the mission set: obstacles, targets, starts and the start-target segments."""
+    from cartopy import crs as ccrs
+
+    from .maps import plot_obstacles
+
+    ax = _map(region, ax, title)
+    plot_obstacles(ax, obstacles)
+    pc = ccrs.PlateCarree()
+    for m in range(missions.sizes["mission"]):
+        row = missions.isel(mission=m)
+        ax.plot([row.start_lon, row.target_lon], [row.start_lat, row.target_lat],
+                color="0.4", lw=0.5, transform=pc)
+    ax.scatter(missions.start_lon, missions.start_lat, s=6, color="tab:blue",
+               transform=pc, label="start", zorder=3)
+    ax.scatter(missions.target_lon, missions.target_lat, s=14, marker="*",
+               color="tab:red", transform=pc, label="target", zorder=3)
+    ax.legend(loc="lower left", fontsize=8)
+    return ax
+
+
+def plot_mission_trajectories(flown: dict, mission: dict, obstacles, *, ax=None, title=None):
+    """Trajectories of each controller on one mission (from `benchmark.fly_mission`
+    with ``save_every``), with the target disc, the start and the obstacles."""
+    from cartopy import crs as ccrs
+
+    from .maps import plot_obstacles
+
+    box = Region(mission["box_lon_min"], mission["box_lon_max"],
+                 mission["box_lat_min"], mission["box_lat_max"])
+    ax = _map(box, ax, title)
+    plot_obstacles(ax, obstacles)
+    pc = ccrs.PlateCarree()
+    circle = plt.Circle((mission["target_lon"], mission["target_lat"]),
+                        mission["target_radius_deg"], color="tab:red", alpha=0.4,
+                        transform=pc, zorder=4)
+    ax.add_patch(circle)
+    ax.plot(mission["start_lon"], mission["start_lat"], "ko", ms=4, transform=pc, zorder=5)
+    for name, (res, *_rest) in flown.items():
+        r = res.isel(particle=0)
+        outcome = int(r["outcome"])
+        from ..schema import OUTCOME_FLAGS
+
+        meaning = {v: k for k, v in OUTCOME_FLAGS.items()}[outcome]
+        ax.plot(r["traj_lon"], r["traj_lat"], color=CONTROLLER_COLOURS.get(name, "k"),
+                lw=1.2, transform=pc, label=f"{name}: {meaning}", zorder=4)
+        ax.plot(r["end_lon"], r["end_lat"], marker="x" if meaning == "stranded" else ".",
+                color=CONTROLLER_COLOURS.get(name, "k"), ms=7, transform=pc, zorder=6)
+    ax.legend(loc="lower left", fontsize=7)
+    return ax
+
+
+def plot_outcome_maps(results: pd.DataFrame, missions, obstacles, *, region=PAPER_REGION,
+                      controllers=None, ncols: int = 3):
+    """One map per controller: each mission's start coloured by its outcome."""
+    from cartopy import crs as ccrs
+
+    from .maps import plot_obstacles
+
+    controllers = [c for c in (controllers or CONTROLLERS) if c in set(results.controller)]
+    nrows = int(np.ceil(len(controllers) / ncols))
+    fig = plt.figure(figsize=(5.2 * ncols, 3.0 * nrows))
+    starts = missions[["start_lon", "start_lat"]].to_dataframe()
+    for i, name in enumerate(controllers):
+        ax = fig.add_subplot(nrows, ncols, i + 1, projection=ccrs.PlateCarree())
+        _map(region, ax, name)
+        plot_obstacles(ax, obstacles)
+        sub = results[results.controller == name].set_index("mission").join(starts)
+        for outcome, colour in OUTCOME_COLOURS.items():
+            pts = sub[sub.outcome == outcome]
+            ax.scatter(pts.start_lon, pts.start_lat, s=8, color=colour,
+                       transform=ccrs.PlateCarree(), label=f"{outcome} ({len(pts)})",
+                       zorder=3)
+        ax.legend(loc="lower left", fontsize=6)
+    fig.tight_layout()
+    return fig
+
+
+def plot_rates(table: pd.DataFrame, *, ax=None):
+    """Bar chart of stranding and success rates with Wilson intervals and the paper's."""
+    if ax is None:
+        _, ax = plt.subplots(1, 2, figsize=(10, 3.6))
+    names = list(table.index)
+    x = np.arange(len(names))
+    for a, key, label in ((ax[0], "stranded", "stranded (%)"), (ax[1], "success", "success (%)")):
+        v = table[f"{key}_pct"].to_numpy()
+        err = np.vstack([v - table[f"{key}_lo_pct"], table[f"{key}_hi_pct"] - v])
+        a.bar(x - 0.2, v, 0.4, yerr=err, capsize=3, label="strandrisk (measured)",
+              color=[CONTROLLER_COLOURS.get(n, "k") for n in names])
+        a.bar(x + 0.2, table[f"paper_{key}_pct"], 0.4, color="none", edgecolor="k",
+              hatch="//", label="paper (Table I)")
+        a.set_xticks(x, names, rotation=30, ha="right", fontsize=8)
+        a.set_ylabel(label)
+        a.legend(fontsize=7)
+    return ax

@@ -1,0 +1,85 @@
+"""A current source over in-memory Datasets (analytic worlds, tests, demos).
+
+The synthetic ocean (`strandrisk.ocean.SyntheticOcean`) and real archives
+(`strandrisk.currents.FileCurrentSource`) offer ``hindcast(start, end, region)`` and
+``forecast(issued, region)``; `DatasetSource` offers the same over a truth Dataset and
+an optional forecast Dataset (e.g. an analytic field with a perturbation), so every
+controller and notebook runs on any of them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from .grid import as_region
+from .schema import LAT, LON, TIME, check_currents
+
+
+class DatasetSource:
+    """Truth and forecasts cut from canonical currents Datasets.
+
+    Parameters
+    ----------
+    truth : xr.Dataset
+        The canonical currents the vessel moves in.
+    forecast : xr.Dataset, optional
+        What forecasts are cut from (default: the truth, a perfect forecast).
+    horizon : np.timedelta64
+        Forecast length (the paper's HYCOM forecasts: 5 days).
+    issue_every : np.timedelta64
+        Forecasts are issued at multiples of this after the truth's first time.
+    """
+
+    def __init__(self, truth: xr.Dataset, forecast: xr.Dataset | None = None, *,
+                 horizon=np.timedelta64(5, "D"), issue_every=np.timedelta64(1, "D")):
+        check_currents(truth, "truth")
+        if forecast is not None:
+            check_currents(forecast, "forecast")
+        self.truth = truth
+        self.forecast_field = truth if forecast is None else forecast
+        self.horizon = np.timedelta64(horizon, "s")
+        self.issue_every = np.timedelta64(issue_every, "s")
+        self.region = (float(truth[LON].min()), float(truth[LON].max()),
+                       float(truth[LAT].min()), float(truth[LAT].max()))
+
+    def _cut(self, ds: xr.Dataset, start, end, region, what: str) -> xr.Dataset:
+        r = as_region(region) if region is not None else as_region(self.region)
+        t = ds[TIME].values
+        start, end = np.datetime64(start, "ns"), np.datetime64(end, "ns")
+        if start < t[0] or end > t[-1]:
+            raise ValueError(f"{what}: asked {start}..{end}, the data cover {t[0]}..{t[-1]}")
+        # Keep the bracketing time levels so interpolation over [start, end] works.
+        i0 = max(int(np.searchsorted(t, start, side="right")) - 1, 0)
+        i1 = min(int(np.searchsorted(t, end, side="left")), t.size - 1)
+        lon, lat = ds[LON].values, ds[LAT].values
+        eps = 1e-6
+        if (r.lon_min < lon[0] - eps or r.lon_max > lon[-1] + eps
+                or r.lat_min < lat[0] - eps or r.lat_max > lat[-1] + eps):
+            raise ValueError(f"{what}: box {tuple(r)} is outside the data "
+                             f"({lon[0]}..{lon[-1]}, {lat[0]}..{lat[-1]})")
+        return ds.isel({TIME: slice(i0, i1 + 1)}).sel(
+            {LON: slice(r.lon_min - eps, r.lon_max + eps),
+             LAT: slice(r.lat_min - eps, r.lat_max + eps)})
+
+    def hindcast(self, start, end, region=None) -> xr.Dataset:
+        """The truth over [start, end] and ``region``."""
+        return self._cut(self.truth, start, end, region, "hindcast")
+
+    def issue_times(self) -> np.ndarray:
+        """Times at which forecasts are issued."""
+        t = self.forecast_field[TIME].values
+        first = np.datetime64(t[0], "s")
+        n = int((np.datetime64(t[-1], "s") - first) // self.issue_every)
+        return first + np.arange(n + 1) * self.issue_every
+
+    def forecast(self, issued, region=None) -> xr.Dataset:
+        """The forecast issued at ``issued`` (an issue time), for its horizon."""
+        issued = np.datetime64(issued, "s")
+        valid = self.issue_times()
+        if issued not in valid:
+            raise ValueError(f"forecast: {issued} is not an issue time; issued every "
+                             f"{self.issue_every} from {valid[0]} to {valid[-1]}")
+        t_last = np.datetime64(self.forecast_field[TIME].values[-1], "s")
+        end = min(issued + self.horizon, t_last)
+        return self._cut(self.forecast_field, issued, end, region, "forecast")

@@ -1,0 +1,186 @@
+"""Missions, controllers and the resumable benchmark on a small analytic world.
+
+The world: a uniform eastward current of 0.3 m/s (three times the thrust) with an
+island downstream, over a 4 x 4 degree box; the forecast is the truth at 70 % speed.
+"""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from strandrisk import analytic
+from strandrisk import benchmark as bm
+from strandrisk import controllers as ctl
+from strandrisk.bathymetry import load_obstacles
+from strandrisk.missions import MissionSettings, generate_missions, mission_box
+from strandrisk.sources import DatasetSource
+
+REGION = (-118.0, -114.0, 30.0, 34.0)
+TIMES = np.arange(np.datetime64("2022-01-01T00"), np.datetime64("2022-01-06T01"),
+                  np.timedelta64(1, "h"))
+SETTINGS = MissionSettings(n_missions=3, seed=1, region=REGION, period_start="2022-01-01",
+                           period_end="2022-01-04", horizon_h=48.0, ttr_min_h=20.0,
+                           ttr_max_h=40.0, box_half_deg=1.25, obstacle_max_deg=1.5,
+                           boundary_margin_deg=0.3)
+BENCH = bm.BenchmarkSettings(forecast_hours=48.0)
+
+
+def world():
+    truth = analytic.uniform_current(0.3, 0.0, region=REGION, resolution_deg=1 / 12,
+                                     times=TIMES)
+    forecast = truth.copy(deep=True)
+    forecast["u"] = forecast["u"] * np.float32(0.7)
+    lon = np.arange(REGION[0] - 0.5, REGION[1] + 0.5, 0.02)
+    lat = np.arange(REGION[2] - 0.5, REGION[3] + 0.5, 0.02)
+    r2 = (lon[None, :] + 115.8) ** 2 + (lat[:, None] - 32.0) ** 2
+    z = -3000.0 + 3500.0 * np.exp(-r2 / 0.3 ** 2)  # island of radius ~0.14 deg
+    elevation = xr.DataArray(z.astype("float32"), coords={"lat": lat, "lon": lon},
+                             dims=("lat", "lon"), name="z", attrs={"units": "m"})
+    obstacles = load_obstacles(REGION, elevation=elevation, cache=False)
+    return DatasetSource(truth, forecast, horizon=np.timedelta64(48, "h")), obstacles
+
+
+@pytest.fixture(scope="module")
+def small_world():
+    source, obstacles = world()
+    missions = generate_missions(SETTINGS, source, obstacles, progress=False)
+    return source, obstacles, missions
+
+
+def test_missions_obey_the_generator_rules(small_world):
+    source, obstacles, missions = small_world
+    assert missions.sizes["mission"] == SETTINGS.n_missions
+    assert (missions.ttr_true_h >= SETTINGS.ttr_min_h).all()
+    assert (missions.ttr_true_h <= SETTINGS.ttr_max_h).all()
+    d = missions.target_obstacle_distance_deg
+    assert ((d >= SETTINGS.obstacle_min_deg) & (d <= SETTINGS.obstacle_max_deg)).all()
+    assert ((missions.t_final - missions.t_start) == np.timedelta64(48, "h")).all()
+    # Starts are upstream (west) of their targets in an eastward current.
+    assert (missions.start_lon < missions.target_lon).all()
+    # Same seed, same missions; boxes are fixed-size and inside the region.
+    again = generate_missions(SETTINGS, source, obstacles, progress=False)
+    xr.testing.assert_identical(missions, again)
+    side = missions.box_lon_max - missions.box_lon_min
+    assert np.allclose(side, 2 * SETTINGS.box_half_deg)
+    assert (missions.box_lon_min >= REGION[0]).all() and (missions.box_lat_max <= REGION[3]).all()
+
+
+def test_mission_box_is_shifted_not_clipped():
+    b = mission_box(-117.9, 33.9, 1.0, REGION)
+    assert (b.lon_min, b.lat_max) == (-118.0, 34.0)
+    assert b.lon_max - b.lon_min == 2.0 and b.lat_max - b.lat_min == 2.0
+    with pytest.raises(ValueError, match="does not fit"):
+        mission_box(-116, 32, 3.0, REGION)
+
+
+def test_unknown_controller_lists_valid_names():
+    with pytest.raises(ValueError, match="unknown controller 'MTR2'; valid: MTR, Switch-MTR"):
+        bm.BenchmarkSettings(controllers=("MTR2",))
+
+
+def test_safety_switch_thrusts_away_from_obstacle(small_world):
+    _, obstacles, _ = small_world
+    dm = ctl.distance_map(obstacles)
+    import jax.numpy as jnp
+
+    # 0.2 deg west of the island centre (within 20 km of its edge): thrust points west.
+    lon, lat = jnp.array([-116.0]), jnp.array([32.0])
+    d_km = float(obstacles.distance_km.sel(lon=-116.0, lat=32.0, method="nearest"))
+    assert 0 < d_km < 20
+    ux, uy = ctl.switch_thrust(dm, 20.0, 0.1, lon, lat, jnp.array([0.1]), jnp.array([0.0]))
+    assert float(ux[0]) < -0.09 and abs(float(uy[0])) < 0.03
+    assert float(jnp.hypot(ux, uy)[0]) == pytest.approx(0.1, rel=1e-5)
+    # Far away the planned thrust is kept; a negative threshold disables the switch.
+    ux, uy = ctl.switch_thrust(dm, 20.0, 0.1, jnp.array([-117.5]), jnp.array([30.5]),
+                               jnp.array([0.0]), jnp.array([0.1]))
+    assert (float(ux[0]), float(uy[0])) == (0.0, pytest.approx(0.1))
+    ux, _ = ctl.switch_thrust(dm, -1.0, 0.1, lon, lat, jnp.array([0.1]), jnp.array([0.0]))
+    assert float(ux[0]) == pytest.approx(0.1)
+
+
+def test_benchmark_records_and_shared_solves(small_world, tmp_path):
+    source, obstacles, missions = small_world
+    df = bm.run_benchmark(missions, source, obstacles, tmp_path / "store", preset="test",
+                          settings=BENCH, progress=False)
+    assert len(df) == SETTINGS.n_missions * len(ctl.CONTROLLERS)
+    assert set(df.outcome) <= {"success", "stranded", "timeout", "left_region"}
+    assert not df.duplicated(["mission", "controller"]).any()
+    floating = df[df.controller == "Floating"]
+    assert (floating.thrust_integral_m == 0).all()
+    # Daily replanning over 48 h: 2-3 solves per mission for each distinct (obstacles,
+    # disturbance); a switch variant reuses its base controller's solves (they are
+    # charged to whichever of the pair flies first: Switch-MTR-no-Obs before MTR-no-Obs).
+    per = df.groupby("controller").n_solves.sum()
+    assert per["Switch-MTR"] == 0 and per["MTR-no-Obs"] == 0 and per["Floating"] == 0
+    n = SETTINGS.n_missions
+    assert 2 * n <= per["SmallDist-MTR"] <= 3 * n
+    assert per["MTR"] == per["SmallDist-MTR"] == per["Switch-MTR-no-Obs"]
+    # Planned with obstacles, on a forecast that underestimates the current, MTR
+    # strands no more often than MTR-no-Obs here.
+    strand = df.groupby("controller").outcome.apply(lambda s: (s == "stranded").sum())
+    assert strand["MTR"] <= strand["MTR-no-Obs"]
+
+
+def test_store_refuses_other_preset(small_world, tmp_path):
+    source, obstacles, missions = small_world
+    one = bm.BenchmarkSettings(controllers=("Floating",), forecast_hours=48.0)
+    bm.run_benchmark(missions, source, obstacles, tmp_path / "s", preset="a", settings=one,
+                     progress=False)
+    with pytest.raises(ValueError, match="different preset.*refusing to mix.*Start fresh"):
+        bm.run_benchmark(missions, source, obstacles, tmp_path / "s", preset="b",
+                         settings=one, progress=False)
+    with pytest.raises(ValueError, match="not a results store"):
+        bm.load_results(tmp_path)
+
+
+KILL_SCRIPT = """
+import sys
+sys.path.insert(0, {tests!r})
+import xarray as xr
+import test_benchmark as t
+from strandrisk import benchmark as bm
+source, obstacles = t.world()
+missions = xr.load_dataset({missions!r})
+bm.run_benchmark(missions, source, obstacles, {store!r}, preset="kill", settings=t.BENCH,
+                 progress=False)
+"""
+
+DETERMINISTIC = ["mission", "controller", "outcome", "end_time", "end_lon", "end_lat",
+                 "min_distance_km", "time_near_obstacle_h", "thrust_integral_m", "n_solves"]
+
+
+def test_killed_run_resumes_without_loss_or_duplicates(small_world, tmp_path):
+    source, obstacles, missions = small_world
+    path = tmp_path / "missions.nc"
+    missions.to_netcdf(path)
+    store = tmp_path / "killed"
+    script = KILL_SCRIPT.format(tests=str(Path(__file__).parent), missions=str(path),
+                                store=str(store))
+    proc = subprocess.Popen([sys.executable, "-c", script], start_new_session=True)
+    deadline = time.time() + 300
+    while time.time() < deadline and proc.poll() is None:
+        if list((store / "records").glob("m*.json")):
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, "the run finished before it could be killed"
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    done_after_kill = len(list((store / "records").glob("m*.json")))
+    assert 1 <= done_after_kill < SETTINGS.n_missions
+    assert not list((store / "records").glob("*.tmp"))  # nothing half-written is visible
+    resumed = bm.run_benchmark(missions, source, obstacles, store, preset="kill",
+                               settings=BENCH, progress=False)
+    fresh = bm.run_benchmark(missions, source, obstacles, tmp_path / "fresh", preset="kill",
+                             settings=BENCH, progress=False)
+    assert len(resumed) == len(fresh) == SETTINGS.n_missions * len(ctl.CONTROLLERS)
+    assert resumed[DETERMINISTIC].equals(fresh[DETERMINISTIC])
+    meta = json.loads((store / "store.json").read_text())
+    assert meta["preset"] == "kill" and meta["code_version"] == bm.code_version()
