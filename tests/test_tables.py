@@ -48,3 +48,15 @@ def test_write_table_one(tmp_path):
     assert back.loc["MTR", "runs"] == 200
     assert "Switch-MTR" in md.read_text() and "paper stranded %" in md.read_text()
     assert "\\begin{table}" in tex.read_text() and "tab:table1" in tex.read_text()
+
+
+def test_paper_orderings_hold_on_paper_numbers_and_fail_when_swapped():
+    from strandrisk.stats import paper_orderings
+
+    t = outcome_table(_records(PAPER_TABLE_ONE, 1146))
+    checks = paper_orderings(t)
+    assert checks["held"].all() and len(checks) == 7
+    swapped = dict(PAPER_TABLE_ONE, MTR=(6.0, 37.26))
+    checks = paper_orderings(outcome_table(_records(swapped, 1146)))
+    assert not checks.set_index("claim").at["MTR strands less than Switch-MTR", "held"]
+    assert not checks.iloc[-2]["held"]  # significance against MTR-no-Obs is gone

@@ -224,6 +224,47 @@ def load_results(path) -> pd.DataFrame:
     return df
 
 
+def mission_rows(missions: xr.Dataset) -> list[dict]:
+    """The missions of a mission set as plain dicts (times as datetime64[s])."""
+    df = missions.to_dataframe().reset_index()
+    rows = []
+    for rec in df.to_dict("records"):
+        for k in ("t_start", "t_final"):
+            rec[k] = np.datetime64(pd.Timestamp(rec[k]).to_datetime64(), "s")
+        rows.append(rec)
+    return rows
+
+
+def example_mission(results: pd.DataFrame, missions: xr.Dataset) -> dict:
+    """A mission that shows the point of the paper, for the trajectory figure.
+
+    Preference: MTR-no-Obs stranded but MTR did not; else any controller stranded;
+    else the mission whose target is closest to an obstacle.
+    """
+    rows = {r[MISSION]: r for r in mission_rows(missions)}
+    by = results.pivot_table(index=MISSION, columns="controller", values="outcome",
+                             aggfunc="first")
+    for want in (lambda b: (b.get("MTR-no-Obs") == "stranded") & (b.get("MTR") != "stranded"),
+                 lambda b: (b == "stranded").any(axis=1)):
+        try:
+            hit = by[want(by)]
+        except (KeyError, TypeError):
+            continue
+        if len(hit):
+            return rows[int(hit.index[0])]
+    closest = missions["target_obstacle_distance_deg"].argmin().item()
+    return rows[int(missions[MISSION][closest])]
+
+
+def dask_client(scheduler: str | None = None, n_workers: int = 0):
+    """A Dask client for ``scheduler``, or a LocalCluster of ``n_workers``; None for 0."""
+    if scheduler:
+        from dask.distributed import Client
+
+        return Client(scheduler)
+    return local_client(n_workers) if n_workers else None
+
+
 def local_client(n_workers: int | None = None):
     """A Dask `LocalCluster` client bound to 127.0.0.1 (dashboard too)."""
     from dask.distributed import Client, LocalCluster
@@ -261,9 +302,8 @@ def run_benchmark(missions: xr.Dataset, source, obstacles: xr.Dataset, results, 
 
     store = ResultsStore(results, preset=preset, settings=settings, missions=missions)
     done = store.done()
-    rows = missions.to_dataframe().reset_index()
-    todo = [r._asdict() if hasattr(r, "_asdict") else dict(r)
-            for _, r in rows.iterrows() if int(r[MISSION]) not in done]
+    rows = mission_rows(missions)
+    todo = [m for m in rows if int(m[MISSION]) not in done]
     bar = tqdm(total=len(rows), initial=len(rows) - len(todo), desc="benchmark",
                unit="mission", disable=not progress)
     if client is None:
@@ -299,11 +339,8 @@ def main(args) -> int:
         from .missions import generate_missions
 
         missions = generate_missions(cfg.mission_settings(), source, obstacles)
-    client = None
-    if args.scheduler != "serial":
-        from dask.distributed import Client
-
-        client = Client(args.scheduler) if args.scheduler else local_client(args.workers)
+    client = None if args.scheduler == "serial" else dask_client(
+        args.scheduler, args.workers or os.cpu_count() or 1)
     try:
         df = run_benchmark(missions, source, obstacles, results, preset=cfg.name,
                            settings=settings, client=client)

@@ -29,6 +29,13 @@ def _data_build(args) -> int:
     return int(module["main"](args.rest) or 0)
 
 
+def _split_data_build(argv):
+    """``data build`` forwards every later argument (options included) to data/build.py."""
+    if len(argv) >= 2 and argv[0] == "data" and argv[1] == "build":
+        return argv[:2], argv[2:]
+    return argv, None
+
+
 def _benchmark(args) -> int:
     from .benchmark import main as benchmark_main
 
@@ -57,7 +64,7 @@ def build_parser() -> argparse.ArgumentParser:
     d = sub.add_parser("data", help="embedded data")
     dsub = d.add_subparsers(dest="data_command", required=True)
     b = dsub.add_parser("build", help="rebuild the embedded real-data extracts in data/")
-    b.add_argument("rest", nargs=argparse.REMAINDER)
+    b.set_defaults(rest=[])
     b.set_defaults(func=_data_build)
 
     m = sub.add_parser("benchmark", help="run the closed-loop controller benchmark")
@@ -76,7 +83,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     """Entry point of the ``strandrisk`` console script."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    argv, forwarded = _split_data_build(argv)
     args = build_parser().parse_args(argv)
+    if forwarded is not None:
+        args.rest = forwarded
     return args.func(args)
 
 

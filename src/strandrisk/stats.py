@@ -123,3 +123,33 @@ def outcome_table(results, baseline: str = "MTR-no-Obs", confidence: float = 0.9
             "paper_stranded_pct": paper[0], "paper_success_pct": paper[1],
         })
     return pd.DataFrame(rows).set_index("controller")
+
+
+def paper_orderings(table) -> "pandas.DataFrame":
+    """Which of the paper's Table I orderings hold in a measured `outcome_table`.
+
+    Claims: the stranding order MTR < Switch-MTR < SmallDist-MTR < Switch-MTR-no-Obs <
+    MTR-no-Obs < Floating (pair by pair), MTR strands significantly less than
+    MTR-no-Obs (p < 0.05), and Floating has the lowest success rate.
+    """
+    import pandas as pd
+
+    order = [c for c in PAPER_TABLE_ONE if c in table.index]
+    rows = []
+    for a, b in zip(order, order[1:]):
+        rows.append({"claim": f"{a} strands less than {b}",
+                     "paper": f"{PAPER_TABLE_ONE[a][0]:.2f} < {PAPER_TABLE_ONE[b][0]:.2f}",
+                     "measured": f"{table.at[a, 'stranded_pct']:.2f} vs "
+                                 f"{table.at[b, 'stranded_pct']:.2f}",
+                     "held": bool(table.at[a, "stranded_pct"] < table.at[b, "stranded_pct"])})
+    if {"MTR", "MTR-no-Obs"} <= set(table.index):
+        p = table.at["MTR", "p_vs_baseline"]
+        rows.append({"claim": "MTR strands significantly less than MTR-no-Obs (p < 0.05)",
+                     "paper": "p = 3.1e-8", "measured": f"p = {p:.2g}",
+                     "held": bool(p < 0.05)})
+    if "Floating" in table.index and len(table) > 1:
+        lowest = table["success_pct"].idxmin()
+        rows.append({"claim": "Floating has the lowest success rate",
+                     "paper": "2.53 %", "measured": f"lowest: {lowest}",
+                     "held": bool(lowest == "Floating")})
+    return pd.DataFrame(rows)
