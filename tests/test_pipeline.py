@@ -100,3 +100,11 @@ def test_injected_names_cannot_be_preset(project):
     (project / "notebooks" / "presets" / "inj.yaml").write_text("figures_dir: /tmp\n")
     with pytest.raises(ValueError, match="injected by the pipeline"):
         pipeline.load_preset("inj", project / "notebooks")
+
+
+def test_unparseable_parameter_line_refused(project):
+    _notebook(project / "notebooks" / "03_third.ipynb",
+              'figures_dir = "."\nk = 0  # workers; 0 = none\n', "x = 1")
+    with pytest.raises(ValueError, match="03_third.ipynb: papermill cannot parse.* k "):
+        pipeline.run_pipeline("smoke", figures_dir=project / "f",
+                              notebooks_dir=project / "notebooks", progress=False)

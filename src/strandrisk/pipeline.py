@@ -106,9 +106,22 @@ def declared_parameters(notebook: Path) -> dict:
     tagged = [c for c in nb.cells if "parameters" in c.get("metadata", {}).get("tags", [])]
     if not tagged:
         raise ValueError(f"{notebook}: no cell tagged 'parameters' (papermill needs one)")
+    import ast
+
     import papermill
 
-    return {k: v["default"] for k, v in papermill.inspect_notebook(str(notebook)).items()}
+    found = {k: v["default"] for k, v in papermill.inspect_notebook(str(notebook)).items()}
+    # papermill silently drops lines it cannot parse (e.g. '=' or ';' in a comment):
+    # every name the cell assigns must have been understood.
+    tree = ast.parse("".join(tagged[0].source))
+    assigned = {t.id for node in tree.body if isinstance(node, ast.Assign)
+                for t in node.targets if isinstance(t, ast.Name)}
+    missed = sorted(assigned - set(found))
+    if missed:
+        raise ValueError(f"{notebook}: papermill cannot parse the parameters line(s) of "
+                         f"{', '.join(missed)} (keep one 'name = value  # comment' per line, "
+                         "no '=' or ';' in the comment)")
+    return found
 
 
 def plan_runs(preset: dict, notebooks: list[Path]) -> list[NotebookRun]:

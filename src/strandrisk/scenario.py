@@ -9,6 +9,8 @@ the CLI and ``make reproduce`` run the very same experiment:
 ``mission_seed``    seed of the mission generator
 ``n_missions``      how many missions (paper: 1146)
 ``box_half_deg``    half side of each mission's solve/simulation box
+``horizon_h``       mission horizon T_max (paper: 240 h)
+``ttr_min_h``, ``ttr_max_h``  window of the true time-to-reach at the start (5-9 days)
 ``controllers``     which controllers fly (default: all six)
 """
 
@@ -33,6 +35,9 @@ class Scenario:
     mission_seed: int = 0
     n_missions: int = 1146
     box_half_deg: float = 3.0
+    horizon_h: float = 240.0
+    ttr_min_h: float = 120.0
+    ttr_max_h: float = 216.0
     controllers: tuple = field(default_factory=lambda: tuple(CONTROLLERS))
 
     def source(self):
@@ -54,7 +59,8 @@ class Scenario:
     def mission_settings(self) -> MissionSettings:
         """Mission generator settings of this scenario."""
         return MissionSettings(n_missions=self.n_missions, seed=self.mission_seed,
-                               box_half_deg=self.box_half_deg)
+                               box_half_deg=self.box_half_deg, horizon_h=self.horizon_h,
+                               ttr_min_h=self.ttr_min_h, ttr_max_h=self.ttr_max_h)
 
     def benchmark_settings(self, controllers=None) -> BenchmarkSettings:
         """Benchmark settings, optionally for a subset of controllers."""
