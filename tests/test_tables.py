@@ -55,8 +55,11 @@ def test_paper_orderings_hold_on_paper_numbers_and_fail_when_swapped():
 
     t = outcome_table(_records(PAPER_TABLE_ONE, 1146))
     checks = paper_orderings(t)
-    assert checks["held"].all() and len(checks) == 7
+    assert (checks["held"] == "yes").all() and len(checks) == 7
     swapped = dict(PAPER_TABLE_ONE, MTR=(6.0, 37.26))
     checks = paper_orderings(outcome_table(_records(swapped, 1146)))
-    assert not checks.set_index("claim").at["MTR strands less than Switch-MTR", "held"]
-    assert not checks.iloc[-2]["held"]  # significance against MTR-no-Obs is gone
+    assert checks.set_index("claim").at["MTR strands less than Switch-MTR", "held"] == "no"
+    assert checks.iloc[-2]["held"] == "no"  # significance against MTR-no-Obs is gone
+    tied = dict(PAPER_TABLE_ONE, MTR=(1.31, 37.26))
+    checks = paper_orderings(outcome_table(_records(tied, 1146)))
+    assert checks.iloc[0]["held"] == "tie"

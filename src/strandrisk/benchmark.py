@@ -313,8 +313,10 @@ def run_benchmark(missions: xr.Dataset, source, obstacles: xr.Dataset, results, 
     else:
         from dask.distributed import as_completed
 
+        # Scatter the big shared inputs once instead of pickling them into every task.
         obs = client.scatter(obstacles, broadcast=True)
-        futures = {client.submit(run_mission, m, settings, source, obs, pure=False):
+        src = client.scatter(source, broadcast=True)
+        futures = {client.submit(run_mission, m, settings, src, obs, pure=False):
                    int(m[MISSION]) for m in todo}
         for fut in as_completed(futures):
             store.write(futures[fut], fut.result())

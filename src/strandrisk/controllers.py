@@ -142,8 +142,21 @@ class SolveCache:
         self.obstacles, self.u_max_mps = obstacles, float(u_max_mps)
         self.forecast_hours = forecast_hours
         self._solutions: dict = {}
+        self._forecasts: dict = {}
         self.solve_seconds = 0.0
         self.n_solves = 0
+
+    def forecast(self, issued: np.datetime64) -> xr.Dataset:
+        """The forecast issued at ``issued`` over the box, generated or read once."""
+        if issued not in self._forecasts:
+            fc = self.source.forecast(issued, self.box)
+            if self.forecast_hours is not None:
+                fc = fc.sel(time=slice(None, fc.time.values[0]
+                                       + np.timedelta64(int(self.forecast_hours), "h")))
+            # Kept for the mission: each controller flies the whole mission in turn and
+            # asks for every issue again (~10 forecasts of a few MB).
+            self._forecasts[issued] = fc.load()
+        return self._forecasts[issued]
 
     def solution(self, issued: np.datetime64, use_obstacles: bool, disturbance_mps: float):
         """The `solve_mtr` Dataset on the forecast issued at ``issued``."""
@@ -154,10 +167,7 @@ class SolveCache:
         key = (np.datetime64(issued, "s"), bool(use_obstacles), float(disturbance_mps))
         if key not in self._solutions:
             t0 = time.perf_counter()
-            fc = self.source.forecast(issued, self.box)
-            if self.forecast_hours is not None:
-                fc = fc.sel(time=slice(None, fc.time.values[0]
-                                       + np.timedelta64(int(self.forecast_hours), "h")))
+            fc = self.forecast(key[0])
             self._solutions[key] = solve_mtr(
                 fc, self.target, u_max_mps=self.u_max_mps,
                 obstacles=self.obstacles if use_obstacles else None,

@@ -181,8 +181,10 @@ def generate_missions(settings: MissionSettings, source, obstacles: xr.Dataset, 
     else:
         from dask.distributed import as_completed
 
+        # Scatter the big shared inputs once instead of pickling them into every task.
         obs = client.scatter(obstacles, broadcast=True)
-        futures = [client.submit(draw_mission, i, settings, source, obs, pure=False)
+        src = client.scatter(source, broadcast=True)
+        futures = [client.submit(draw_mission, i, settings, src, obs, pure=False)
                    for i in indices]
         rows = [f.result() for f in tqdm(as_completed(futures), total=len(futures),
                                          desc="missions", disable=not progress)]

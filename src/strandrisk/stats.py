@@ -130,7 +130,8 @@ def paper_orderings(table) -> "pandas.DataFrame":
 
     Claims: the stranding order MTR < Switch-MTR < SmallDist-MTR < Switch-MTR-no-Obs <
     MTR-no-Obs < Floating (pair by pair), MTR strands significantly less than
-    MTR-no-Obs (p < 0.05), and Floating has the lowest success rate.
+    MTR-no-Obs (p < 0.05), and Floating has the lowest success rate. ``held`` is
+    ``yes``, ``no`` or (for equal rates) ``tie``.
     """
     import pandas as pd
 
@@ -141,15 +142,19 @@ def paper_orderings(table) -> "pandas.DataFrame":
                      "paper": f"{PAPER_TABLE_ONE[a][0]:.2f} < {PAPER_TABLE_ONE[b][0]:.2f}",
                      "measured": f"{table.at[a, 'stranded_pct']:.2f} vs "
                                  f"{table.at[b, 'stranded_pct']:.2f}",
-                     "held": bool(table.at[a, "stranded_pct"] < table.at[b, "stranded_pct"])})
+                     "held": _order(table.at[a, "stranded_pct"], table.at[b, "stranded_pct"])})
     if {"MTR", "MTR-no-Obs"} <= set(table.index):
         p = table.at["MTR", "p_vs_baseline"]
         rows.append({"claim": "MTR strands significantly less than MTR-no-Obs (p < 0.05)",
                      "paper": "p = 3.1e-8", "measured": f"p = {p:.2g}",
-                     "held": bool(p < 0.05)})
+                     "held": "yes" if p < 0.05 else "no"})
     if "Floating" in table.index and len(table) > 1:
         lowest = table["success_pct"].idxmin()
         rows.append({"claim": "Floating has the lowest success rate",
                      "paper": "2.53 %", "measured": f"lowest: {lowest}",
-                     "held": bool(lowest == "Floating")})
+                     "held": "yes" if lowest == "Floating" else "no"})
     return pd.DataFrame(rows)
+
+
+def _order(a: float, b: float) -> str:
+    return "yes" if a < b else "tie" if a == b else "no"
