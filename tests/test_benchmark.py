@@ -184,3 +184,17 @@ def test_killed_run_resumes_without_loss_or_duplicates(small_world, tmp_path):
     assert resumed[DETERMINISTIC].equals(fresh[DETERMINISTIC])
     meta = json.loads((store / "store.json").read_text())
     assert meta["preset"] == "kill" and meta["code_version"] == bm.code_version()
+
+
+def test_bad_missions_refused_before_running(small_world, tmp_path):
+    source, obstacles, missions = small_world
+    on_island = missions.copy(deep=True)
+    on_island["start_lon"][1] = -115.8
+    on_island["start_lat"][1] = 32.0
+    with pytest.raises(ValueError, match=r"missions \[1\] start on an obstacle cell"):
+        bm.run_benchmark(on_island, source, obstacles, tmp_path / "a", progress=False)
+    late = missions.copy(deep=True)
+    late["t_final"][0] = np.datetime64("2022-02-01T00", "ns")
+    with pytest.raises(ValueError, match=r"missions \[0\] run outside the current source"):
+        bm.run_benchmark(late, source, obstacles, tmp_path / "b", progress=False)
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()

@@ -224,6 +224,30 @@ def load_results(path) -> pd.DataFrame:
     return df
 
 
+def check_missions(missions: xr.Dataset, source, obstacles: xr.Dataset) -> None:
+    """Refuse missions that start on an obstacle or outside the source's coverage.
+
+    Raises
+    ------
+    ValueError
+        Naming the offending mission ids (before anything runs).
+    """
+    from .bathymetry import obstacle_at
+
+    ids = missions[MISSION].values
+    on = obstacle_at(obstacles, missions.start_lon.values, missions.start_lat.values)
+    if on.any():
+        raise ValueError(f"missions {ids[on][:10].tolist()} start on an obstacle cell "
+                         f"({int(on.sum())} of {ids.size})")
+    t0, t1 = getattr(source, "start", None), getattr(source, "end", None)
+    if t0 is not None and t1 is not None:
+        out = ((missions.t_start.values < np.datetime64(t0, "ns"))
+               | (missions.t_final.values > np.datetime64(t1, "ns")))
+        if out.any():
+            raise ValueError(f"missions {ids[out][:10].tolist()} run outside the current "
+                             f"source's coverage {t0} .. {t1} ({int(out.sum())} of {ids.size})")
+
+
 def mission_rows(missions: xr.Dataset) -> list[dict]:
     """The missions of a mission set as plain dicts (times as datetime64[s])."""
     df = missions.to_dataframe().reset_index()
@@ -300,6 +324,7 @@ def run_benchmark(missions: xr.Dataset, source, obstacles: xr.Dataset, results, 
     """
     from tqdm.auto import tqdm
 
+    check_missions(missions, source, obstacles)
     store = ResultsStore(results, preset=preset, settings=settings, missions=missions)
     done = store.done()
     rows = mission_rows(missions)

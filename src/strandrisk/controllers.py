@@ -146,6 +146,12 @@ class SolveCache:
         self.solve_seconds = 0.0
         self.n_solves = 0
 
+    def latest_issue(self, t) -> np.datetime64:
+        """The newest forecast issued at or before ``t`` (the source's own rule if it
+        has one, else daily at 00 UTC)."""
+        rule = getattr(self.source, "latest_issue", None)
+        return np.datetime64(rule(t) if rule is not None else latest_issue_time(t), "s")
+
     def forecast(self, issued: np.datetime64) -> xr.Dataset:
         """The forecast issued at ``issued`` over the box, generated or read once."""
         if issued not in self._forecasts:
@@ -207,7 +213,7 @@ class HJController:
         """Solve (or reuse) HJ-MTR on the forecast issued most recently at or before ``t``."""
         from .reachability import plan_from_solution
 
-        sol = self.cache.solution(latest_issue_time(t), self.spec.use_obstacles,
+        sol = self.cache.solution(self.cache.latest_issue(t), self.spec.use_obstacles,
                                   self.spec.disturbance_mps)
         switch = self.spec.switch_km if self.spec.switch_km is not None else -1.0
         return HJParams(plan_from_solution(sol, t_ref), self.distance,

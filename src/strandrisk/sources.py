@@ -73,6 +73,25 @@ class DatasetSource:
         n = int((np.datetime64(t[-1], "s") - first) // self.issue_every)
         return first + np.arange(n + 1) * self.issue_every
 
+    def latest_issue(self, t) -> np.datetime64:
+        """The newest issue time at or before ``t``."""
+        valid = self.issue_times()
+        k = int(np.searchsorted(valid, np.datetime64(t, "s"), side="right")) - 1
+        if k < 0:
+            raise ValueError(f"forecast: no forecast issued at or before {t} "
+                             f"(first: {valid[0]})")
+        return valid[k]
+
+    @property
+    def start(self) -> np.datetime64:
+        """First time of the truth."""
+        return np.datetime64(self.truth[TIME].values[0], "s")
+
+    @property
+    def end(self) -> np.datetime64:
+        """Last time of the truth."""
+        return np.datetime64(self.truth[TIME].values[-1], "s")
+
     def forecast(self, issued, region=None) -> xr.Dataset:
         """The forecast issued at ``issued`` (an issue time), for its horizon."""
         issued = np.datetime64(issued, "s")
