@@ -1,0 +1,193 @@
+"""HJ-MTR solve: strandrisk against StanfordASL's hj_reachability 0.7.0, one run.
+
+Two problems of the issue's size (200 x 200 grid, 5-day horizon, hourly saved values):
+
+* ``gyre+obstacle`` -- time-varying currents (a double gyre peaking at 1.4 m/s, 14x
+  the thrust) and one obstacle of 1 x 1 degree on the 1/12-degree grid: wall times.
+* ``zermelo`` -- a uniform current of the same size (0.02-degree grid), where the
+  minimum time to reach the disc has a closed form: wall times and each solver's
+  error against it (cells with 0 < closed form < 100 h; the front near 120 h is
+  smeared by both schemes alike).
+
+strandrisk runs in this process; hj_reachability (accuracy "high": WENO3, TVD-RK3,
+global Lax-Friedrichs) runs as a subprocess in its own venv on problem files written
+to /tmp (``benchmarks/peers/hj_peer.py``, the same MTR formulation). "cold" includes
+compilation; "warm" is the best of three further solves -- for strandrisk of new
+forecasts of the same shape (no recompile), for the peer repeats of its solve (its
+dynamics object is a static argument: a new forecast recompiles). strandrisk's
+"medium" (WENO3, TVD-RK2) is listed because its error equals "high"'s here.
+Build the peer venv once::
+
+    uv venv --python 3.11 .venv-hj
+    VIRTUAL_ENV=.venv-hj uv pip install --require-hashes -r benchmarks/requirements-hj.txt
+    .venv/bin/python benchmarks/bench_hj.py
+"""
+
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from strandrisk import analytic
+from strandrisk.grid import M_PER_DEG
+from strandrisk.reachability import SolverSettings, solve_mtr
+from strandrisk.schema import to_seconds
+from strandrisk.zermelo import zermelo_time_s
+
+ROOT = Path(__file__).resolve().parents[1]
+PEER_PY = ROOT / ".venv-hj" / "bin" / "python"
+N = 200
+U_MAX = 0.1
+T0 = np.datetime64("2022-01-01T00", "ns")
+TIMES = (T0, T0 + np.timedelta64(5, "D"), np.timedelta64(3, "h"))
+ZERMELO_C = (0.06, 0.03)
+MAX_H = 100.0
+
+
+def gyre_problem(epsilon=0.25):
+    res = 1.0 / 12.0
+    region = (-140.0, -140.0 + (N - 1) * res, 20.0, 20.0 + (N - 1) * res)
+    ds = analytic.double_gyre(0.13, epsilon=epsilon, omega_rad_s=2 * np.pi / (4 * 86400.0),
+                              region=region, resolution_deg=res, times=TIMES)
+    ds = ds.isel(lat=slice(0, N), lon=slice(0, N))
+    lon, lat = ds.lon.values, ds.lat.values
+    LON, LAT = np.meshgrid(lon, lat)
+    c_lon, c_lat = lon[N // 2], lat[N // 2]
+    obstacle = (np.abs(LON - (c_lon + 2.0)) <= 0.5) & (np.abs(LAT - (c_lat - 3.0)) <= 0.5)
+    obs = xr.Dataset({"obstacle": (("lat", "lon"), obstacle)}, coords={"lat": lat, "lon": lon})
+    return ds, obs, (float(c_lon), float(c_lat), 0.1)
+
+
+def zermelo_problem():
+    res = 0.02
+    region = (-2.0, -2.0 + (N - 1) * res, -2.0, -2.0 + (N - 1) * res)
+    ds = analytic.uniform_current(*ZERMELO_C, region=region, resolution_deg=res, times=TIMES)
+    ds = ds.isel(lat=slice(0, N), lon=slice(0, N))
+    return ds, None, (0.5113, 0.3071, 0.1)  # off the grid's symmetry
+
+
+def exact_h(ds, target):
+    LON, LAT = np.meshgrid(ds.lon.values, ds.lat.values)
+    tl, tb, r = target
+    return zermelo_time_s((LON - tl) * M_PER_DEG * np.cos(np.deg2rad(tb)),
+                          (LAT - tb) * M_PER_DEG, *ZERMELO_C, U_MAX, r * M_PER_DEG) / 3600.0
+
+
+def ttr_from_value(value_s, save_t):
+    """TTR (h) at the first saved time from J* in seconds (NaN where J* > 0 or blocked)."""
+    span = save_t[-1] - save_t[0]
+    v = value_s[0]
+    return np.where(np.isfinite(v) & (v <= 0), (span + v) / 3600.0, np.nan)
+
+
+def errors(ttr_h, exact):
+    use = (exact > 0) & (exact < MAX_H)
+    e = np.abs(ttr_h - exact)[use]
+    missing = np.isnan(e).mean()
+    return float(np.nanmean(e)), float(np.nanmax(e)), float(missing)
+
+
+def write_problem(path, ds, obs, target):
+    save_t = np.linspace(0.0, to_seconds(ds.time.values[-1], ds.time.values[0]),
+                         int(round(to_seconds(ds.time.values[-1], ds.time.values[0]) / 3600)) + 1)
+    np.savez(path, lon=ds.lon.values, lat=ds.lat.values,
+             field_t=to_seconds(ds.time.values, ds.time.values[0]),
+             u=ds.u.values, v=ds.v.values,
+             obstacle=(np.zeros((ds.sizes["lat"], ds.sizes["lon"]), bool) if obs is None
+                       else obs.obstacle.values),
+             target=np.asarray(target, float), u_max=U_MAX, save_t=save_t)
+    return save_t
+
+
+def run_peer(problem, result):
+    if not PEER_PY.exists():
+        print(f"  peer venv missing ({PEER_PY}); see the module docstring", flush=True)
+        return None
+    t0 = time.perf_counter()
+    subprocess.run([str(PEER_PY), str(ROOT / "benchmarks" / "peers" / "hj_peer.py"),
+                    str(problem), str(result)], check=True,
+                   env={**os.environ, "PYTHONPATH": ""})
+    out = dict(np.load(result))
+    out["process_s"] = time.perf_counter() - t0
+    return out
+
+
+def time_ours(ds, obs, target, new_ds, settings=None):
+    t0 = time.perf_counter()
+    sol = solve_mtr(ds, target, u_max_mps=U_MAX, obstacles=obs, settings=settings)
+    cold = time.perf_counter() - t0
+    warm = np.inf
+    for ds_k in (new_ds, ds, new_ds):  # the best of three: the machine is shared
+        t0 = time.perf_counter()
+        sol2 = solve_mtr(ds_k, target, u_max_mps=U_MAX, obstacles=obs, settings=settings)
+        warm = min(warm, time.perf_counter() - t0)
+    return sol, sol2, cold, warm
+
+
+def main():
+    tmp = Path(tempfile.mkdtemp(prefix="bench_hj_"))
+    rows = []
+    gyre, gyre_obs, gyre_target = gyre_problem()
+    new_gyre = gyre_problem(epsilon=0.3)[0]  # another forecast, same shape
+    zer, _, zer_target = zermelo_problem()
+    new_zer = zer.copy()
+    new_zer["u"] = zer["u"] * np.float32(1.0)  # same field, new arrays
+    exact = exact_h(zer, zer_target)
+
+    print(f"grid {N}x{N}, horizon 5 d, {TIMES[2]} currents, hourly saves; "
+          f"u_max {U_MAX} m/s", flush=True)
+    for name, (ds, obs, target, new) in {
+        "gyre+obstacle": (gyre, gyre_obs, gyre_target, new_gyre),
+        "zermelo": (zer, None, zer_target, new_zer),
+    }.items():
+        for acc in ("high", "medium", "very_high"):
+            s = SolverSettings.with_accuracy(acc)
+            sol, sol2, cold, warm = time_ours(ds, obs, target, new, s)
+            row = dict(problem=name, solver=f"strandrisk {acc}", cold_s=cold, warm_s=warm)
+            if name == "zermelo":
+                row["err"] = errors(sol.ttr_h.isel(time=0).values, exact)
+            if acc == "high":
+                path = tmp / f"ours_{name}.nc"
+                sol.to_netcdf(path)
+                row["saved_mb"] = path.stat().st_size / 1e6
+                row["memory_mb"] = sol.nbytes / 1e6
+            rows.append(row)
+            print("  ", row, flush=True)
+        problem, result = tmp / f"{name}.npz", tmp / f"{name}_hj.npz"
+        save_t = write_problem(problem, ds, obs, target)
+        peer = run_peer(problem, result)
+        if peer is not None:
+            row = dict(problem=name, solver="hj_reachability high", cold_s=float(peer["cold_s"]),
+                       warm_s=float(peer["warm_s"]))
+            if name == "zermelo":
+                row["err"] = errors(ttr_from_value(peer["value"], save_t), exact)
+            rows.append(row)
+            print("  ", row, flush=True)
+
+    print()
+    print(f"{'problem':15s} {'solver':26s} {'cold s':>8s} {'warm s':>8s} "
+          f"{'mean err h':>10s} {'max err h':>9s} {'missing':>8s} {'saved MB':>9s}")
+    for r in rows:
+        e = r.get("err", (np.nan, np.nan, np.nan))
+        print(f"{r['problem']:15s} {r['solver']:26s} {r['cold_s']:8.2f} {r['warm_s']:8.2f} "
+              f"{e[0]:10.3f} {e[1]:9.3f} {e[2]:8.4f} {r.get('saved_mb', np.nan):9.1f}")
+    print()
+    for name in ("gyre+obstacle", "zermelo"):
+        ours = next(r for r in rows if r["problem"] == name and r["solver"] == "strandrisk high")
+        peer = [r for r in rows if r["problem"] == name and r["solver"].startswith("hj_")]
+        if peer:
+            p = peer[0]
+            print(f"{name}: hj_reachability / strandrisk  cold {p['cold_s'] / ours['cold_s']:.1f}x"
+                  f"  warm {p['warm_s'] / ours['warm_s']:.1f}x")
+    print(f"cell crossing time at u_max on the zermelo grid: "
+          f"{0.02 * M_PER_DEG / U_MAX / 3600:.2f} h; files in {tmp}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

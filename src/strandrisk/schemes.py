@@ -1,0 +1,147 @@
+"""Upwind finite differences and TVD Runge-Kutta steps for Hamilton-Jacobi equations.
+
+One-sided first derivatives of a 2-D field along one axis: first order, WENO3 and
+WENO5 (Osher & Fedkiw 2003, Level Set Methods, Sec. 3.3-3.4, Eqs. 3.28-3.35, with the
+smoothness indicators of Jiang & Peng 2000). The box edges are extrapolated linearly
+(ghost cells), which is what a distance-like value function needs.
+
+Cells next to *blocked* cells (obstacles, inescapable cells) fall back to first-order
+differences that never read a blocked value, so the large value kept in blocked
+cells never enters a stencil; the solver then applies its wall condition there.
+
+TVD Runge-Kutta of order 1-3 (Shu & Osher 1988) advance ``dphi/dtau = L(phi, tau)``
+with a post-processing map applied after every stage (the hard constraints).
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import jax.numpy as jnp
+from jax import lax
+
+#: Ghost cells each scheme needs on either side.
+HALF_WIDTH = {"first": 1, "weno3": 2, "weno5": 3}
+
+# Jiang-Shu epsilon, relative to the squared differences of the stencil, plus a floor
+# that keeps the weights finite on flat parts of the field (float32).
+_EPS_REL = 1e-6
+_EPS_ABS = 1e-10
+
+
+def _pad_linear(phi: jnp.ndarray, k: int, axis: int) -> jnp.ndarray:
+    """Pad ``axis`` with ``k`` linearly extrapolated ghost cells on each side."""
+    n = phi.shape[axis]
+    first = lax.slice_in_dim(phi, 0, 1, axis=axis)
+    second = lax.slice_in_dim(phi, 1, 2, axis=axis)
+    last = lax.slice_in_dim(phi, n - 1, n, axis=axis)
+    before = lax.slice_in_dim(phi, n - 2, n - 1, axis=axis)
+    shape = [1] * phi.ndim
+    shape[axis] = k
+    i = jnp.arange(1, k + 1, dtype=phi.dtype).reshape(shape)
+    lo = first - jnp.flip(i, axis) * (second - first)
+    hi = last + i * (last - before)
+    return jnp.concatenate([lo, phi, hi], axis=axis)
+
+
+def _weno3(dm1, d0, dp1):
+    """WENO3 derivative from three consecutive differences, biased toward ``dm1``."""
+    p0 = 1.5 * d0 - 0.5 * dm1
+    p1 = 0.5 * (d0 + dp1)
+    eps = _EPS_REL * jnp.maximum(jnp.maximum(dm1 * dm1, d0 * d0), dp1 * dp1) + _EPS_ABS
+    a0 = (1.0 / 3.0) / (eps + (d0 - dm1) ** 2) ** 2
+    a1 = (2.0 / 3.0) / (eps + (dp1 - d0) ** 2) ** 2
+    return (a0 * p0 + a1 * p1) / (a0 + a1)
+
+
+def _weno5(v1, v2, v3, v4, v5):
+    """WENO5 derivative from five differences (Osher & Fedkiw Eqs. 3.28-3.35)."""
+    f1 = v1 / 3.0 - 7.0 * v2 / 6.0 + 11.0 * v3 / 6.0
+    f2 = -v2 / 6.0 + 5.0 * v3 / 6.0 + v4 / 3.0
+    f3 = v3 / 3.0 + 5.0 * v4 / 6.0 - v5 / 6.0
+    s1 = 13.0 / 12.0 * (v1 - 2 * v2 + v3) ** 2 + 0.25 * (v1 - 4 * v2 + 3 * v3) ** 2
+    s2 = 13.0 / 12.0 * (v2 - 2 * v3 + v4) ** 2 + 0.25 * (v2 - v4) ** 2
+    s3 = 13.0 / 12.0 * (v3 - 2 * v4 + v5) ** 2 + 0.25 * (3 * v3 - 4 * v4 + v5) ** 2
+    vmax = jnp.maximum(jnp.maximum(jnp.maximum(v1 * v1, v2 * v2), jnp.maximum(v3 * v3, v4 * v4)),
+                       v5 * v5)
+    eps = _EPS_REL * vmax + _EPS_ABS
+    a1 = 0.1 / (s1 + eps) ** 2
+    a2 = 0.6 / (s2 + eps) ** 2
+    a3 = 0.3 / (s3 + eps) ** 2
+    return (a1 * f1 + a2 * f2 + a3 * f3) / (a1 + a2 + a3)
+
+
+def upwind_differences(phi: jnp.ndarray, blocked: jnp.ndarray, axis: int, scheme: str):
+    """Left and right one-sided differences of ``phi`` along ``axis`` (not divided by h).
+
+    Parameters
+    ----------
+    phi : (ny, nx) array
+    blocked : (ny, nx) bool array
+        Cells whose values must not enter a stencil (obstacles, inescapable cells).
+    axis : int
+        0 (lat) or 1 (lon).
+    scheme : {"first", "weno3", "weno5"}
+
+    Returns
+    -------
+    d_minus, d_plus : (ny, nx) arrays
+        ``h * phi_x^-`` and ``h * phi_x^+``. Where a stencil would read a blocked cell
+        they are the first-order ``phi_i - phi_{i-1}`` and ``phi_{i+1} - phi_i``.
+    """
+    if scheme not in HALF_WIDTH:
+        raise ValueError(f"unknown upwind scheme {scheme!r}; valid: {', '.join(HALF_WIDTH)}")
+    k = HALF_WIDTH[scheme]
+    n = phi.shape[axis]
+    xp = _pad_linear(phi, k, axis)
+    m = xp.shape[axis]
+    d = lax.slice_in_dim(xp, 1, m, axis=axis) - lax.slice_in_dim(xp, 0, m - 1, axis=axis)
+
+    def dd(offset):  # D_{i + offset} = phi_{i+offset} - phi_{i+offset-1} for every i
+        s = k - 1 + offset
+        return lax.slice_in_dim(d, s, s + n, axis=axis)
+
+    first_m, first_p = dd(0), dd(1)
+    if scheme == "first":
+        return first_m, first_p
+    if scheme == "weno3":
+        dm = _weno3(dd(-1), dd(0), dd(1))
+        dp = _weno3(dd(2), dd(1), dd(0))
+    else:
+        dm = _weno5(dd(-2), dd(-1), dd(0), dd(1), dd(2))
+        dp = _weno5(dd(3), dd(2), dd(1), dd(0), dd(-1))
+    # Any blocked cell within the stencil: first order. (A ghost cell is only read by
+    # a cell whose window also holds the edge cell it is extrapolated from.)
+    window = [1] * phi.ndim
+    window[axis] = 2 * k + 1
+    near = lax.reduce_window(blocked.astype(phi.dtype), jnp.array(0, phi.dtype), lax.max,
+                             tuple(window), (1,) * phi.ndim, "SAME") > 0
+    return jnp.where(near, first_m, dm), jnp.where(near, first_p, dp)
+
+
+def tvd_rk_step(rate: Callable, post: Callable, phi, tau, dtau, order: int, first=None):
+    """One TVD Runge-Kutta step of ``dphi/dtau = rate(phi, tau)`` (Shu & Osher 1988).
+
+    ``rate(phi, tau) -> (dphi_dtau, mask)`` and ``post(phi, mask) -> phi`` applies the
+    hard constraints after every stage; ``mask`` (cells forced to the constraint value,
+    e.g. inescapable cells) accumulates over the stages so that a convex combination
+    of stages cannot undo it. ``first``: ``rate(phi, tau)`` if the caller already has it.
+    Returns the new ``phi``.
+    """
+
+    def euler(p, t, r_m=None):
+        r, m = rate(p, t) if r_m is None else r_m
+        return post(p + dtau * r, m), m
+
+    phi1, m1 = euler(phi, tau, first)
+    if order == 1:
+        return phi1
+    if order == 2:
+        e2, m2 = euler(phi1, tau + dtau)
+        return post(0.5 * phi + 0.5 * e2, m1 | m2)
+    if order == 3:
+        e2, m2 = euler(phi1, tau + dtau)
+        phi2 = post(0.75 * phi + 0.25 * e2, m1 | m2)
+        e3, m3 = euler(phi2, tau + 0.5 * dtau)
+        return post(phi / 3.0 + 2.0 / 3.0 * e3, m1 | m2 | m3)
+    raise ValueError(f"TVD Runge-Kutta order must be 1, 2 or 3, got {order}")

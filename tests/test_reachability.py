@@ -1,0 +1,408 @@
+"""HJ-MTR: closed forms, convergence order, obstacle shadows, closed loop, invariants."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+import xarray as xr
+from scipy import ndimage
+
+from strandrisk import analytic, schemes
+from strandrisk.grid import M_PER_DEG
+from strandrisk.reachability import (
+    SolutionController,
+    SolverSettings,
+    _mtr_kernel,
+    backward_reachable_tube,
+    plan_from_solution,
+    policy_thrust,
+    regrid_obstacles,
+    solve_mtr,
+)
+from strandrisk.zermelo import zermelo_time_s
+
+U_MAX = 0.1
+RES = 0.025
+BOX = (-1.0, 1.0, -1.0, 1.0)
+T0 = np.datetime64("2022-01-01T00", "ns")
+# One time axis for every solve, so that solves of one grid size share a compile.
+TIMES = (T0, T0 + np.timedelta64(3, "D"), np.timedelta64(6, "h"))
+
+
+def crossing_h(res_deg, speed=U_MAX):
+    """Hours to cross one cell at ``speed``."""
+    return res_deg * M_PER_DEG / speed / 3600.0
+
+
+def uniform(c=(0.05, 0.02), res=RES, region=BOX):
+    return analytic.uniform_current(*c, region=region, resolution_deg=res, times=TIMES)
+
+
+def obstacle_ds(ds, lon_range, lat_range):
+    lon, lat = ds.lon.values, ds.lat.values
+    LON, LAT = np.meshgrid(lon, lat)
+    eps = 1e-9
+    m = ((LON >= lon_range[0] - eps) & (LON <= lon_range[1] + eps)
+         & (LAT >= lat_range[0] - eps) & (LAT <= lat_range[1] + eps))
+    return xr.Dataset({"obstacle": (("lat", "lon"), m)}, coords={"lat": lat, "lon": lon})
+
+
+def closed_form_h(lon, lat, target, c, u=U_MAX):
+    """Zermelo minimum time (h) on the local tangent plane of the target."""
+    tl, tb, r = target
+    px = (lon - tl) * M_PER_DEG * np.cos(np.deg2rad(tb))
+    py = (lat - tb) * M_PER_DEG
+    return zermelo_time_s(px, py, c[0], c[1], u, r * M_PER_DEG) / 3600.0
+
+
+# ------------------------------------------------------------------------- schemes
+# WENO3 with Jiang-Shu weights is third order only away from extrema of phi'; in the
+# max norm it is second order (Jiang & Peng 2000), which is what this field measures.
+@pytest.mark.parametrize("scheme, order", [("first", 1), ("weno3", 2), ("weno5", 5)])
+def test_upwind_differences_order_on_smooth_field(scheme, order):
+    diff = jax.jit(schemes.upwind_differences, static_argnames=("axis", "scheme"))
+    errs = []
+    for n in (20, 40, 80):
+        x = np.linspace(0.0, 1.0, n)
+        h = x[1] - x[0]
+        phi = np.sin(2 * np.pi * x) + 0.5 * x
+        exact = 2 * np.pi * np.cos(2 * np.pi * x) + 0.5
+        dm, dp = diff(jnp.asarray(np.tile(phi, (3, 1)), jnp.float32), jnp.zeros((3, n), bool),
+                      axis=1, scheme=scheme)
+        k = schemes.HALF_WIDTH[scheme] + 2  # away from the extrapolated ghosts
+        e = max(np.abs(np.asarray(dm)[1, k:-k] / h - exact[k:-k]).max(),
+                np.abs(np.asarray(dp)[1, k:-k] / h - exact[k:-k]).max())
+        errs.append(e)
+    rates = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    # float32 limits WENO5 at the finest grid; the first refinement shows the order.
+    assert rates[0] > order - 0.6, (scheme, errs, rates)
+
+
+def test_blocked_cells_never_enter_a_stencil():
+    rng = np.random.default_rng(0)
+    phi = rng.normal(size=(5, 30)).astype(np.float32)
+    blocked = np.zeros((5, 30), bool)
+    blocked[:, 15] = True
+    phi_big = phi.copy()
+    phi_big[:, 15] = 1e6
+    diff = jax.jit(schemes.upwind_differences, static_argnames=("axis", "scheme"))
+    for scheme in ("weno3", "weno5"):
+        a = diff(jnp.asarray(phi), jnp.asarray(blocked), axis=1, scheme=scheme)
+        b = diff(jnp.asarray(phi_big), jnp.asarray(blocked), axis=1, scheme=scheme)
+        assert np.isfinite(np.asarray(a)).all()
+        free = np.ones(30, bool)
+        free[14:17] = False  # the blocked cell and its one-sided first-order neighbours
+        for x, y in zip(a, b, strict=True):
+            np.testing.assert_allclose(np.asarray(x)[:, free], np.asarray(y)[:, free], rtol=1e-6)
+
+
+# --------------------------------------------------------------- Zermelo accuracy
+def test_zermelo_ttr_matches_closed_form_and_converges_linearly():
+    c, target = (0.05, 0.02), (0.2113, 0.1071, 0.25)  # off the grid's symmetry
+    probe = np.arange(-0.8, 0.81, 0.1)
+    PLON, PLAT = np.meshgrid(probe, probe)
+    exact = closed_form_h(PLON, PLAT, target, c)
+    use = (exact > 0) & (exact < 60.0)
+    errs = {0.0: [], 0.5: []}
+    for res in (0.05, 0.025, 0.0125):
+        ds = uniform(c, res)
+        for margin in errs:
+            sol = solve_mtr(ds, target, u_max_mps=U_MAX,
+                            settings=SolverSettings(target_margin_cells=margin))
+            ttr = sol.ttr_h.isel(time=0).sel(lon=probe, lat=probe, method="nearest").values
+            assert np.isfinite(ttr[use]).all()
+            e = (ttr - exact)[use]
+            if margin == 0.0:
+                # The grid target (centres in the disc) is conservative by up to a cell
+                # at the ground speed (which is half the thrust against the current).
+                assert e.min() > -0.25 * crossing_h(res), (res, e.min())
+                assert np.abs(e).max() < 2.0 * crossing_h(res), (res, np.abs(e).max())
+            else:
+                # The unbiased target: within one cell's crossing time everywhere.
+                assert np.abs(e).max() < crossing_h(res), (res, np.abs(e).max())
+            assert np.abs(e).mean() < 0.6 * crossing_h(res), (res, margin, np.abs(e).mean())
+            errs[margin].append(np.abs(e).mean())
+    for margin, (e1, e2, e3) in errs.items():
+        order = np.log2(e1 / e2), np.log2(e2 / e3)
+        assert min(order) >= 0.8, (margin, (e1, e2, e3), order)  # measured 0.85-1.02
+
+
+def test_strong_current_unreachable_set_matches_closed_form():
+    # |c| = 2 u: only a cone upstream of the target can reach it.
+    c, target = (0.2, 0.0), (0.3, 0.0, 0.1)
+    sol = solve_mtr(uniform(c), target, u_max_mps=U_MAX)
+    ttr = sol.ttr_h.isel(time=0).values
+    LON, LAT = np.meshgrid(sol.lon.values, sol.lat.values)
+    exact = closed_form_h(LON, LAT, target, c)
+    horizon = 72.0
+    slack = 2 * crossing_h(RES)
+    # The set boundaries are resolved to about a cell: judge cells whose 5 x 5
+    # neighbourhood is all in (or all out), and the reach time with a time slack.
+    surely_in = ndimage.maximum_filter(exact, size=5, mode="nearest") < horizon - slack
+    surely_out = ndimage.minimum_filter(exact, size=5, mode="nearest") > horizon + slack
+    assert np.isinf(exact).sum() > 1000  # the test covers the no-root case
+    assert np.isfinite(ttr[surely_in]).all()
+    assert np.isnan(ttr[surely_out]).all()
+    both = surely_in & (exact > 0)
+    assert np.abs(ttr - exact)[both].max() < crossing_h(RES, U_MAX)
+
+
+def test_metric_uses_cos_lat():
+    # At 60N a degree of longitude is half as long: the zonal crossing time halves.
+    region = (-1.0, 1.0, 59.0, 61.0)
+    c, target = (0.0, 0.0), (0.0, 60.0, 0.1)
+    sol = solve_mtr(uniform(c, RES, region), target, u_max_mps=U_MAX,
+                    settings=SolverSettings(target_margin_cells=0.5))  # unbiased target
+    ttr = sol.ttr_h.isel(time=0)
+    east = ttr.sel(lat=60.0, lon=0.4, method="nearest").item()
+    north = ttr.sel(lat=60.25, lon=0.0, method="nearest").item()
+    exp_east = (0.4 - 0.1) * M_PER_DEG * np.cos(np.deg2rad(60.0)) / U_MAX / 3600
+    exp_north = (0.25 - 0.1) * M_PER_DEG / U_MAX / 3600
+    assert abs(exp_east - exp_north) < 1e-6  # 0.3 deg east at 60N is 0.15 deg north
+    assert abs(east - exp_east) < crossing_h(RES) * 0.5
+    assert abs(north - exp_north) < crossing_h(RES) * 0.5
+
+
+# ------------------------------------------------------------------ obstacles
+def highway_case():
+    ds = analytic.highway(0.5, half_width_km=10.0, region=BOX, resolution_deg=RES, times=TIMES)
+    return ds, obstacle_ds(ds, (0.3, 0.5), (-0.15, 0.15))
+
+
+def test_obstacle_and_inescapable_shadow():
+    ds, obs = highway_case()
+    target = (-0.5, 0.5, 0.1)
+    sol = solve_mtr(ds, target, u_max_mps=U_MAX, obstacles=obs)
+    free_sol = solve_mtr(ds, target, u_max_mps=U_MAX)
+    ob = sol.obstacle.values
+    assert (ob == obs.obstacle.values).all()
+    assert np.isnan(sol.ttr_h.values[:, ob]).all()
+    assert np.isinf(sol.value.values[:, ob]).all()
+    value = sol.value.isel(time=0).values
+    lat, lon = sol.lat.values, sol.lon.values
+    band = np.abs(lat) * M_PER_DEG < 10e3
+    # Shadow: within the jet, west of the obstacle, a vessel escapes sideways at best
+    # with a drift of sqrt(c^2 - u^2)/u per unit of lateral distance (heading
+    # cos(theta) = u/c upstream), so it strands if nearer than that to the obstacle.
+    half_width_m = (band.sum() / 2) * RES * M_PER_DEG  # the band as the grid resolves it
+    for j in np.where(band)[0]:
+        shadow = np.isinf(value[j]) & (lon < 0.3)
+        assert np.isnan(sol.ttr_h.values[0, j, shadow]).all()
+        length_km = shadow.sum() * RES * M_PER_DEG / 1000
+        y = abs(lat[j]) * M_PER_DEG
+        expected_km = (half_width_m - y) * np.sqrt(0.5**2 - U_MAX**2) / U_MAX / 1000
+        assert abs(length_km - expected_km) <= 2.5 * RES * M_PER_DEG / 1000, (lat[j], length_km,
+                                                                             expected_km)
+    # Nothing unsafe outside the jet or downstream, and nothing at all without obstacles.
+    unsafe = np.isinf(value) & ~ob
+    assert not unsafe[~band].any()
+    assert not unsafe[:, lon > 0.5].any()
+    assert np.isfinite(free_sol.value.values).all()
+
+
+def test_closed_loop_policy_never_strands_and_keeps_its_promise():
+    from strandrisk.simulation import simulate
+
+    ds = analytic.highway(0.5, half_width_km=10.0, region=BOX, resolution_deg=RES, times=TIMES)
+    obs = obstacle_ds(ds, (0.3, 0.4), (-0.15, 0.0))  # blocks the southern half of the jet
+    target = (0.8, 0.05, 0.05)
+    sol = solve_mtr(ds, target, u_max_mps=U_MAX, obstacles=obs)
+    sol_no = solve_mtr(ds, target, u_max_mps=U_MAX)
+    rng = np.random.default_rng(1)
+    lon0, lat0 = rng.uniform(-1.0, 0.25, 3000), rng.uniform(-0.12, 0.12, 3000)
+    pts = dict(lon=xr.DataArray(lon0), lat=xr.DataArray(lat0))
+    pred = sol.ttr_h.isel(time=0).interp(**pts).values
+    pred_no = sol_no.ttr_h.isel(time=0).interp(**pts).values
+    # Within a cell of the unsafe set the map is resolution-limited (conservative):
+    # promise-keeping is judged on starts whose interpolation corners are a cell clear.
+    core = ndimage.binary_erosion(np.isfinite(sol.ttr_h.values[0]), np.ones((3, 3), bool))
+    i = np.clip(np.searchsorted(sol.lon.values, lon0) - 1, 0, sol.sizes["lon"] - 2)
+    j = np.clip(np.searchsorted(sol.lat.values, lat0) - 1, 0, sol.sizes["lat"] - 2)
+    clear = core[j, i] & core[j + 1, i] & core[j, i + 1] & core[j + 1, i + 1]
+    safe = np.where(clear & (pred < 60.0))[0][:60]
+    unsafe = np.where(np.isfinite(pred_no) & (pred_no < 60.0) & np.isnan(pred))[0][:60]
+    assert safe.size == 60 and unsafe.size == 60
+    t0 = ds.time.values[0]
+    out = simulate(ds, lon0[safe], lat0[safe], t0, duration=np.timedelta64(72, "h"),
+                   target=target, obstacles=obs, controller=SolutionController(sol), progress=False)
+    assert (out.outcome.values == 1).all()  # all succeed, none strands
+    arrive_h = (out.end_time.values - t0) / np.timedelta64(1, "h")
+    rel = (arrive_h - pred[safe]) / pred[safe]
+    # Never late; early by the grid target's conservatism (~h/2 at the ground speed).
+    assert rel.max() < 0.03 and rel.min() > -0.15 and np.abs(rel).mean() < 0.07, rel
+    # Starts in the cells that touch the obstacle or its shadow (the resolution-limited
+    # edge): the policy slides along, it never stalls or strands there.
+    finite = np.isfinite(sol.ttr_h.values[0])
+    edge = finite & ndimage.binary_dilation(np.isinf(sol.value.values[0]), np.ones((3, 3), bool))
+    jj, ii = np.nonzero(edge & (sol.ttr_h.values[0] < 60.0))
+    assert jj.size >= 10
+    out_edge = simulate(ds, sol.lon.values[ii], sol.lat.values[jj], t0,
+                        duration=np.timedelta64(72, "h"), target=target, obstacles=obs,
+                        controller=SolutionController(sol), progress=False)
+    assert (out_edge.outcome.values == 1).all()
+    # MTR-no-Obs from the starts MTR calls unsafe: it strands (the paper's point).
+    out_no = simulate(ds, lon0[unsafe], lat0[unsafe], t0, duration=np.timedelta64(72, "h"),
+                      target=target, obstacles=obs, controller=SolutionController(sol_no),
+                      progress=False)
+    assert (out_no.outcome.values == 2).mean() > 0.5
+
+
+def test_disturbance_shrinks_the_reachable_set_monotonically():
+    ds = uniform((0.05, 0.0))
+    target = (0.3, 0.0, 0.1)
+    brts, ttrs = [], []
+    for d in (0.0, 0.02, 0.05):
+        sol = solve_mtr(ds, target, u_max_mps=U_MAX, disturbance_mps=d)
+        brts.append(backward_reachable_tube(sol).values)
+        ttrs.append(sol.ttr_h.values)
+    for a, b, ta, tb in zip(brts, brts[1:], ttrs, ttrs[1:], strict=False):
+        assert (b <= a).all()  # nested
+        assert b.sum() < a.sum()  # strictly smaller
+        both = a & b
+        assert (tb[both] >= ta[both] - 1e-3).all()
+
+
+def test_value_invariants_in_a_stationary_field():
+    ds = uniform((0.05, 0.02))
+    target = (0.2, 0.1, 0.2)
+    sol = solve_mtr(ds, target, u_max_mps=U_MAX)
+    ttr = sol.ttr_h.values
+    assert np.nanmin(ttr) >= 0
+    tlon, tlat, r = target
+    LON, LAT = np.meshgrid(sol.lon.values, sol.lat.values)
+    assert (ttr[:, np.hypot(LON - tlon, LAT - tlat) < r - 1e-9] == 0).all()
+    brt = backward_reachable_tube(sol).values
+    assert (brt[1:] <= brt[:-1]).all()  # later starts reach a subset
+    # Stationary field: the time to reach does not depend on the start time.
+    # (Judged a day clear of the front ttr = t_end - t, which the scheme smears.)
+    k = 24
+    both = brt[k] & brt[0] & (ttr[k] < 72.0 - k - 24.0)
+    assert both.sum() > 300
+    np.testing.assert_allclose(ttr[k][both], ttr[0][both], atol=0.25 * crossing_h(RES))
+    # J* = arrival - t_end is non-decreasing in t where reachable.
+    val = sol.value.values
+    assert (np.diff(np.where(brt, val, np.nan), axis=0)[brt[1:] & brt[:-1]] >= -1e-4).all()
+
+
+# ------------------------------------------------------------ compile, bad input
+def test_new_forecast_of_same_shape_does_not_recompile():
+    target = (0.2, 0.1, 0.2)
+    solve_mtr(uniform((0.05, 0.02)), target, u_max_mps=U_MAX)
+    n = _mtr_kernel._cache_size()
+    other = uniform((-0.03, 0.07))
+    other["u"] = other["u"] + np.float32(0.01) * np.random.default_rng(0).normal(
+        size=other["u"].shape).astype(np.float32)
+    other = other.assign_coords(time=other.time + np.timedelta64(17, "D"))
+    sol = solve_mtr(other, (0.1, -0.2, 0.15), u_max_mps=0.2, disturbance_mps=0.01,
+                    obstacles=obstacle_ds(other, (-0.5, -0.4), (0.0, 0.1)))
+    assert _mtr_kernel._cache_size() == n
+    assert np.isfinite(sol.ttr_h.values).any()
+
+
+@pytest.mark.parametrize("case, match", [
+    ("target_in_obstacle", "inside an obstacle"),
+    ("target_outside", "outside the box"),
+    ("horizon", "longer than the currents"),
+    ("u_max", "u_max_mps must be > 0"),
+    ("nan", "contains NaN"),
+    ("disturbance", "disturbance_mps"),
+])
+def test_bad_input_fails_before_compiling(case, match):
+    ds = uniform((0.05, 0.0), res=0.1)  # a grid size no other test compiles
+    kw = dict(u_max_mps=U_MAX)
+    target = (0.0, 0.0, 0.2)
+    if case == "target_in_obstacle":
+        kw["obstacles"] = obstacle_ds(ds, (-0.2, 0.2), (-0.2, 0.2))
+    elif case == "target_outside":
+        target = (1.5, 0.0, 0.2)
+    elif case == "horizon":
+        kw["t_end"] = ds.time.values[-1] + np.timedelta64(1, "h")
+    elif case == "u_max":
+        kw["u_max_mps"] = 0.0
+    elif case == "nan":
+        ds["u"][0, 3, 3] = np.nan
+    elif case == "disturbance":
+        kw["disturbance_mps"] = U_MAX
+    n = _mtr_kernel._cache_size()
+    with pytest.raises(ValueError, match=match):
+        solve_mtr(ds, target, **kw)
+    assert _mtr_kernel._cache_size() == n
+
+
+# --------------------------------------------------------------------- policy
+def test_policy_matches_brute_force_interpolation_and_fallbacks():
+    ds = uniform((0.05, 0.02))
+    target = (0.2, 0.1, 0.2)
+    obs = obstacle_ds(ds, (-0.5, -0.3), (-0.5, -0.3))
+    sol = solve_mtr(ds, target, u_max_mps=U_MAX, obstacles=obs)
+    t_ref = T0 - np.timedelta64(1, "h")
+    plan = plan_from_solution(sol, t_ref)
+    rng = np.random.default_rng(3)
+    n = 200
+    lon, lat = rng.uniform(-0.95, 0.95, n), rng.uniform(-0.95, 0.95, n)
+    t_s = rng.uniform(3600.0, 3600.0 + 70 * 3600.0, n)
+    ux, uy = (np.asarray(a) for a in jax.jit(policy_thrust)(plan, lon, lat, t_s))
+    np.testing.assert_allclose(np.hypot(ux, uy), U_MAX, rtol=1e-5)
+    # Brute force: trilinear interpolation of the saved slopes over free corners.
+    gx, gy = sol.dvalue_dx.values, sol.dvalue_dy.values
+    free = np.isfinite(sol.value.values)
+    tt = (sol.time.values - t_ref) / np.timedelta64(1, "s")
+    glon, glat = sol.lon.values, sol.lat.values
+    for p in range(n):
+        k = np.searchsorted(tt, t_s[p], side="right") - 1
+        i = np.searchsorted(glon, lon[p], side="right") - 1
+        j = np.searchsorted(glat, lat[p], side="right") - 1
+        wt = (t_s[p] - tt[k]) / (tt[k + 1] - tt[k])
+        wx = (lon[p] - glon[i]) / (glon[i + 1] - glon[i])
+        wy = (lat[p] - glat[j]) / (glat[j + 1] - glat[j])
+        sx = sy = sw = 0.0
+        for dk, a in ((0, 1 - wt), (1, wt)):
+            for dj, b in ((0, 1 - wy), (1, wy)):
+                for di, cc in ((0, 1 - wx), (1, wx)):
+                    w = a * b * cc * free[k + dk, j + dj, i + di]
+                    sx += w * gx[k + dk, j + dj, i + di]
+                    sy += w * gy[k + dk, j + dj, i + di]
+                    sw += w
+        g = np.hypot(sx, sy)
+        if sw > 0 and g / sw > 1e-6:
+            np.testing.assert_allclose([ux[p], uy[p]], [-U_MAX * sx / g, -U_MAX * sy / g],
+                                       atol=2e-4)
+    # Fallbacks: outside the box and past the horizon, straight for the target.
+    far = np.array([5.0, 0.2]), np.array([0.1, 3.0])
+    bx, by = (np.asarray(a) for a in policy_thrust(plan, *far, 10 * 3600.0))
+    late = policy_thrust(plan, np.array([-0.6]), np.array([0.1]), 1e7)
+    assert bx[0] < 0 and abs(by[0]) < 0.2 * U_MAX  # from the east: heads west
+    assert by[1] < 0 and abs(bx[1]) < 0.2 * U_MAX  # from the north: heads south
+    assert np.asarray(late[0])[0] > 0.99 * U_MAX  # due east to the target
+
+
+def test_regrid_obstacles_any_overlap_matches_brute_force():
+    rng = np.random.default_rng(5)
+    src_lat = np.arange(-1.0, 1.0 + 1e-9, 1 / 12)
+    src_lon = np.arange(-1.0, 1.0 + 1e-9, 1 / 12)
+    mask = rng.uniform(size=(src_lat.size, src_lon.size)) < 0.08
+    obs = xr.Dataset({"obstacle": (("lat", "lon"), mask)},
+                     coords={"lat": src_lat, "lon": src_lon})
+    lat = np.arange(-0.9, 0.9 + 1e-9, 0.05)
+    lon = np.arange(-0.9, 0.9 + 1e-9, 0.05)
+    got = regrid_obstacles(obs, lat, lon)
+    hs, hd = 1 / 24, 0.025
+    want = np.zeros((lat.size, lon.size), bool)
+    for j, la in enumerate(lat):
+        for i, lo in enumerate(lon):
+            near = ((np.abs(src_lat[:, None] - la) < hs + hd - 1e-9)
+                    & (np.abs(src_lon[None, :] - lo) < hs + hd - 1e-9))
+            want[j, i] = bool((mask & near).any())
+    assert (got == want).all()
+    assert got.sum() > mask.sum() * 0.5
+
+
+def test_settings_presets_and_refine():
+    s = SolverSettings.with_accuracy("very_high")
+    assert (s.scheme, s.rk_order) == ("weno5", 3)
+    with pytest.raises(ValueError, match="accuracy"):
+        SolverSettings.with_accuracy("ultra")
+    ds = uniform((0.05, 0.02), res=0.05)
+    sol = solve_mtr(ds, (0.2, 0.1, 0.2), u_max_mps=U_MAX, settings=SolverSettings(refine=2))
+    assert sol.sizes["lat"] == 2 * ds.sizes["lat"] - 1
+    assert sol.attrs["solver_refine"] == 2
