@@ -15,3 +15,10 @@ ttr_min_h: 120.0            # true time-to-reach window at the start [h]
 ttr_max_h: 216.0
 n_workers: 2                # Dask LocalCluster workers (127.0.0.1)
 scheduler: ""               # Dask scheduler address ("" = LocalCluster)
+# 03_hj_analytical_demo
+hj_resolution_deg: 0.025       # grid of the analytical demo [deg]
+hj_n_starts: 24              # random starts per controller [-]
+hj_jet_speed_mps: 0.5       # jet speed (5x the thrust) [m/s]
+u_max_mps: 0.1              # vessel thrust [m/s]
+hj_horizon_h: 72.0          # demo horizon [h]
+hj_seed: 0                  # seed of the demo's starts

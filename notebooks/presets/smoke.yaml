@@ -15,3 +15,10 @@ ttr_min_h: 12.0             # true time-to-reach window at the start [h] (paper:
 ttr_max_h: 40.0             #   (paper: 216)
 n_workers: 0                # Dask workers; 0 = in the notebook's process
 scheduler: ""               # Dask scheduler address ("" = none)
+# 03_hj_analytical_demo
+hj_resolution_deg: 0.05       # grid of the analytical demo [deg]
+hj_n_starts: 6              # random starts per controller [-]
+hj_jet_speed_mps: 0.5       # jet speed (5x the thrust) [m/s]
+u_max_mps: 0.1              # vessel thrust [m/s]
+hj_horizon_h: 72.0          # demo horizon [h]
+hj_seed: 0                  # seed of the demo's starts
