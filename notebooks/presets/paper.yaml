@@ -22,3 +22,11 @@ hj_jet_speed_mps: 0.5       # jet speed (5x the thrust) [m/s]
 u_max_mps: 0.1              # vessel thrust [m/s]
 hj_horizon_h: 72.0          # demo horizon [h]
 hj_seed: 0                  # seed of the demo's starts
+# 00_ocean
+ocean_region: [-160.0, -105.0, 15.0, 40.0]   # box of the calibration [lon_min, lon_max, lat_min, lat_max] deg
+ocean_n_forecasts: 52          # forecasts pooled for RMSE and vector correlation
+ocean_n_shelf_forecasts: 12    # forecasts for the shelf tidal share
+ocean_max_speed_days: 365       # days searched for the maximum speed
+ocean_max_speed_step_h: 1.0     # sampling step of that search [h]
+ocean_spectrum_days: 60        # length of the tidal spectrum series [days]
+ocean_n_drifters: 1000           # drifters for the separation by lead

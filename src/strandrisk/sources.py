@@ -66,6 +66,7 @@ class DatasetSource:
         """The truth over [start, end] and ``region``."""
         return self._cut(self.truth, start, end, region, "hindcast")
 
+    @property
     def issue_times(self) -> np.ndarray:
         """Times at which forecasts are issued."""
         t = self.forecast_field[TIME].values
@@ -75,7 +76,7 @@ class DatasetSource:
 
     def latest_issue(self, t) -> np.datetime64:
         """The newest issue time at or before ``t``."""
-        valid = self.issue_times()
+        valid = self.issue_times
         k = int(np.searchsorted(valid, np.datetime64(t, "s"), side="right")) - 1
         if k < 0:
             raise ValueError(f"forecast: no forecast issued at or before {t} "
@@ -95,7 +96,7 @@ class DatasetSource:
     def forecast(self, issued, region=None) -> xr.Dataset:
         """The forecast issued at ``issued`` (an issue time), for its horizon."""
         issued = np.datetime64(issued, "s")
-        valid = self.issue_times()
+        valid = self.issue_times
         if issued not in valid:
             raise ValueError(f"forecast: {issued} is not an issue time; issued every "
                              f"{self.issue_every} from {valid[0]} to {valid[-1]}")

@@ -1,0 +1,235 @@
+"""Forecast error against the truth, as a function of lead time.
+
+- RMSE of the vector difference, sqrt(<|w_f - w_t|^2>) with w = (u, v);
+- the vector correlation of Crosby, Breaker & Gemmill (1993, J. Atmos. Oceanic
+  Technol. 10, 355-367), rho_v^2 = Tr(S11^-1 S12 S22^-1 S21) of the 2x2 (cross-)
+  covariances of the two vector series: 0 for independent, 2 for perfectly (linearly)
+  related fields, invariant to rotating or scaling either field;
+- the separation of drifters advected from the same start in forecast and truth
+  (`strandrisk.simulation.simulate`);
+- the share of variance at the M2/K1 tidal periods (harmonic fit).
+
+Samples are all ocean cells at a given lead, pooled over forecasts through sufficient
+statistics (`lead_moments`), so any number of whole-region forecasts fits in memory.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import numpy as np
+import xarray as xr
+
+from . import grid as _grid
+from .schema import LAT, LON, TIME, check_currents
+from .tides import OMEGA_K1, OMEGA_M2
+
+LEAD = "lead_h"
+DT_DRIFTER = np.timedelta64(600, "s")  #: the paper's 10-minute step
+_VARS = ("u_f", "v_f", "u_t", "v_t")
+
+
+def _stack(u1, v1, u2, v2) -> np.ndarray:
+    x = np.stack([np.ravel(np.asarray(a, dtype=np.float64)) for a in (u1, v1, u2, v2)])
+    if not np.all(np.isfinite(x)):
+        raise ValueError("forecast_error: the velocity samples contain NaN or inf")
+    return x
+
+
+def _moments(x: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
+    return x.shape[1], x.sum(axis=1), x @ x.T
+
+
+def _from_moments(n, s, m):
+    """(rmse, vector correlation) from count, sums (4,) and second moments (4, 4)."""
+    mean = s / n
+    cov = m / n - np.outer(mean, mean)
+    # <|w_f - w_t|^2> = <u_f^2> + <u_t^2> - 2 <u_f u_t> + the same for v.
+    e2 = m[0, 0] + m[2, 2] - 2 * m[0, 2] + m[1, 1] + m[3, 3] - 2 * m[1, 3]
+    rmse = np.sqrt(max(e2 / n, 0.0))
+    s11, s22, s12 = cov[:2, :2], cov[2:, 2:], cov[:2, 2:]
+    with np.errstate(all="ignore"):
+        try:
+            rho2 = np.trace(np.linalg.solve(s11, s12) @ np.linalg.solve(s22, s12.T))
+        except np.linalg.LinAlgError:
+            rho2 = np.nan
+    return float(rmse), float(rho2)
+
+
+def rmse(u1, v1, u2, v2) -> float:
+    """RMSE (m/s) of the vector difference of two velocity samples of equal shape."""
+    return _from_moments(*_moments(_stack(u1, v1, u2, v2)))[0]
+
+
+def vector_correlation(u1, v1, u2, v2) -> float:
+    """Crosby et al. (1993) vector correlation rho_v^2 in [0, 2] of two samples."""
+    return _from_moments(*_moments(_stack(u1, v1, u2, v2)))[1]
+
+
+def issue_time(forecast: xr.Dataset) -> np.datetime64:
+    """The issue time of a forecast: ``attrs['forecast_issued']`` or its first time."""
+    t = forecast.attrs.get("forecast_issued")
+    if t is None:
+        t = forecast[TIME].values[0]
+    return np.datetime64(t, "ns")
+
+
+def _truth_for(forecast: xr.Dataset, truth) -> xr.Dataset:
+    """The truth on the forecast's times and cells (a Dataset, or a source's hindcast)."""
+    t = forecast[TIME].values
+    if hasattr(truth, "hindcast"):
+        lon, lat = forecast[LON].values, forecast[LAT].values
+        truth = truth.hindcast(t[0], t[-1], (lon[0], lon[-1], lat[0], lat[-1]))
+    try:
+        return truth.sel({TIME: t}).sel({LAT: forecast[LAT].values, LON: forecast[LON].values},
+                                        method="nearest", tolerance=1e-6)
+    except KeyError as err:
+        raise ValueError(f"truth does not cover the forecast issued {issue_time(forecast)}: "
+                         f"its times or cells are missing ({err})") from err
+
+
+def lead_moments(forecast: xr.Dataset, truth, *, mask=None) -> xr.Dataset:
+    """Sufficient statistics of (forecast, truth) per lead time over the masked cells.
+
+    Parameters
+    ----------
+    forecast : xr.Dataset
+        A canonical currents Dataset of one forecast (lead = time - issue time).
+    truth : xr.Dataset or current source
+        Covers the forecast's times and cells (a source is asked for its hindcast).
+    mask : array_like or xr.DataArray of bool (lat, lon), optional
+        Cells to use; default the ocean cells (not ``forecast['land']``).
+
+    Returns
+    -------
+    xr.Dataset
+        ``n`` (lead_h), ``sum`` (lead_h, var) and ``moment`` (lead_h, var, var2); add
+        them over forecasts and pass to `skill_from_moments`.
+    """
+    check_currents(forecast, "forecast")
+    tr = _truth_for(forecast, truth)
+    if mask is None:
+        mask = ~forecast["land"].values if "land" in forecast else np.ones(
+            (forecast.sizes[LAT], forecast.sizes[LON]), bool)
+    mask = np.asarray(getattr(mask, "values", mask), dtype=bool)
+    if not mask.any():
+        raise ValueError("lead_moments: the mask selects no cell")
+    lead = (forecast[TIME].values - issue_time(forecast)) / np.timedelta64(1, "h")
+    n = np.zeros(lead.size)
+    s = np.zeros((lead.size, 4))
+    m = np.zeros((lead.size, 4, 4))
+    arrays = [forecast["u"].values, forecast["v"].values, tr["u"].values, tr["v"].values]
+    for k in range(lead.size):
+        n[k], s[k], m[k] = _moments(_stack(*(a[k][mask] for a in arrays)))
+    return xr.Dataset(
+        {"n": (LEAD, n), "sum": ((LEAD, "var"), s), "moment": ((LEAD, "var", "var2"), m)},
+        coords={LEAD: lead, "var": list(_VARS), "var2": list(_VARS)},
+    )
+
+
+def skill_from_moments(moments: xr.Dataset) -> xr.Dataset:
+    """``rmse_mps`` and ``vector_correlation`` per lead from (summed) `lead_moments`."""
+    r, c = zip(*(_from_moments(float(moments["n"][k]), moments["sum"].values[k],
+                               moments["moment"].values[k])
+                 for k in range(moments.sizes[LEAD])), strict=True)
+    return xr.Dataset(
+        {"rmse_mps": (LEAD, np.array(r), {"units": "m s-1",
+                                          "long_name": "RMSE of the vector difference"}),
+         "vector_correlation": (LEAD, np.array(c), {"long_name": "Crosby et al. (1993) "
+                                                    "rho_v^2, 0..2 (2 = perfect)"}),
+         "n": moments["n"]},
+        coords={LEAD: moments[LEAD].values},
+    )
+
+
+def skill_by_lead(forecasts, truth, *, mask=None) -> xr.Dataset:
+    """RMSE and vector correlation per lead, pooled over one or many forecasts.
+
+    ``forecasts``: a forecast Dataset or an iterable of them (e.g. a generator, so only
+    one is held at a time); ``truth``: a Dataset or a source with ``hindcast``.
+    """
+    if isinstance(forecasts, xr.Dataset):
+        forecasts = [forecasts]
+    total = None
+    for fc in forecasts:
+        mo = lead_moments(fc, truth, mask=mask)
+        total = mo if total is None else _add(total, mo)
+    if total is None:
+        raise ValueError("skill_by_lead: no forecast given")
+    return skill_from_moments(total)
+
+
+def _add(a: xr.Dataset, b: xr.Dataset) -> xr.Dataset:
+    if a.sizes[LEAD] != b.sizes[LEAD] or not np.allclose(a[LEAD], b[LEAD]):
+        raise ValueError("skill_by_lead: forecasts have different lead times")
+    return a + b
+
+
+def separation_by_lead(forecast: xr.Dataset, truth, lon0, lat0, *,
+                       dt=DT_DRIFTER, save_every: int = 6) -> xr.DataArray:
+    """Distance (km) between drifters advected in the forecast and in the truth.
+
+    Both start at ``(lon0, lat0)`` at the forecast's issue time and float freely for
+    the forecast's horizon (`strandrisk.simulation.simulate`, RK4); the result is on
+    (lead_h, particle), NaN once either drifter has left the forecast's box.
+    """
+    from .simulation import simulate
+
+    t = forecast[TIME].values
+    tr = _truth_for(forecast, truth)
+    lon0 = np.atleast_1d(np.asarray(lon0, dtype=np.float64))
+    lat0 = np.atleast_1d(np.asarray(lat0, dtype=np.float64))
+    duration = (t[-1] - t[0]).astype("timedelta64[s]")
+    runs = [simulate(ds, lon0, lat0, t[0], duration=duration, dt=dt, save_every=save_every,
+                     progress=False) for ds in (forecast, tr)]
+    d = _grid.haversine_km(runs[0]["traj_lon"].values, runs[0]["traj_lat"].values,
+                           runs[1]["traj_lon"].values, runs[1]["traj_lat"].values)
+    # Once a drifter stops (left the box) its position is held; mask from then on.
+    stopped = np.zeros_like(d, dtype=bool)
+    for r in runs:
+        end = r["end_time"].values[:, None]
+        tt = r["traj_time"].values[None, :]
+        stopped |= (r["outcome"].values[:, None] != 0) & (tt > end)
+    d = np.where(stopped, np.nan, d)
+    lead = (runs[0]["traj_time"].values - t[0]) / np.timedelta64(1, "h")
+    return xr.DataArray(d.T, dims=(LEAD, "particle"), coords={LEAD: lead},
+                        name="separation_km", attrs={"units": "km"})
+
+
+def tidal_variance_share(ds: xr.Dataset) -> xr.DataArray:
+    """Share of each cell's velocity variance explained by M2 and K1 harmonics.
+
+    Least-squares fit of a mean, a linear trend and cos/sin at the M2 and K1
+    frequencies to u and v of every cell; returns var(tidal fit) / var(series),
+    (lat, lon), summed over both components (NaN where the series is constant).
+    Needs a few days of hourly data (K1 and M2 are separated after ~2 days).
+    """
+    t = (ds[TIME].values - ds[TIME].values[0]) / np.timedelta64(1, "s")
+    if t.size < 25:
+        raise ValueError(f"tidal_variance_share: need >= 25 time steps, have {t.size}")
+    a = np.stack([np.ones_like(t), t / t[-1], np.cos(OMEGA_M2 * t), np.sin(OMEGA_M2 * t),
+                  np.cos(OMEGA_K1 * t), np.sin(OMEGA_K1 * t)], axis=1)
+    ny, nx = ds.sizes[LAT], ds.sizes[LON]
+    tidal = np.zeros(ny * nx)
+    total = np.zeros(ny * nx)
+    for name in ("u", "v"):
+        y = ds[name].values.reshape(t.size, -1).astype(np.float64)
+        coef, *_ = np.linalg.lstsq(a, y, rcond=None)
+        fit = a[:, 2:] @ coef[2:]
+        tidal += fit.var(axis=0)
+        total += y.var(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        share = np.where(total > 0, tidal / total, np.nan)
+    return xr.DataArray(share.reshape(ny, nx), dims=(LAT, LON),
+                        coords={LAT: ds[LAT], LON: ds[LON]}, name="tidal_variance_share")
+
+
+def pooled_skill(ocean, issues: Iterable, region=None, *, mask=None,
+                 progress: bool = True) -> xr.Dataset:
+    """`skill_by_lead` of a current source's forecasts at ``issues`` against its truth."""
+    from tqdm.auto import tqdm
+
+    issues = list(issues)
+    fcs = (ocean.forecast(t, region) for t in tqdm(issues, desc="forecasts",
+                                                  disable=not progress, leave=False))
+    return skill_by_lead(fcs, ocean, mask=mask)

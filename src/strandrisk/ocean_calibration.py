@@ -1,0 +1,124 @@
+"""How close the synthetic ocean is to the paper's numbers: the calibration table.
+
+Measures, on a current source with ``hindcast``/``forecast`` (`strandrisk.ocean`):
+the forecast RMSE (region mean over leads) and the vector correlation at 71 h lead
+(`strandrisk.forecast_error`), the maximum current speed over a period, and the share
+of velocity variance at the M2/K1 periods over the shelf in truth and forecasts, and
+puts them beside the paper's values and the target bands of issue 4.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+from tqdm.auto import tqdm
+
+from . import forecast_error as fe
+from .grid import PAPER_REGION, as_region
+
+HOUR, TEN_DAYS = np.timedelta64(1, "h"), np.timedelta64(10, "D")
+
+#: quantity -> (paper / system value, target band low, high, unit, note)
+TARGETS = {
+    "forecast_rmse_mean_over_leads": (0.18, 0.15, 0.21, "m s-1",
+                                      "paper 0.18 m/s (HYCOM validation 0.19)"),
+    "vector_correlation_71h": (0.63, 0.55, 0.70, "1",
+                               "paper 0.63 (HYCOM 0.64, Copernicus 0.62); Crosby 0..2"),
+    "max_speed": (1.4, 1.1, 1.8, "m s-1", "paper: currents up to ~1.4 m/s"),
+    "tidal_share_shelf_truth": (np.nan, 1e-3, 1.0, "1", "present in Copernicus: > 0"),
+    "tidal_share_shelf_forecast": (0.0, 0.0, 0.02, "1", "absent in HYCOM: ~ 0"),
+}
+
+
+def forecast_issues(ocean, n: int, *, seed: int = 0, year: int = 2022) -> np.ndarray:
+    """``n`` issue times spread evenly over ``year`` (deterministic; ``seed`` jitters)."""
+    issues = ocean.issue_times
+    issues = issues[issues.astype("datetime64[Y]").astype(int) + 1970 == year]
+    idx = np.linspace(0, issues.size - 1, n + 2)[1:-1]
+    jitter = np.random.default_rng(seed).integers(-3, 4, n)
+    return issues[np.clip(np.round(idx).astype(int) + jitter, 0, issues.size - 1)]
+
+
+def max_speed(ocean, start, end, region=None, *, step=HOUR, window=TEN_DAYS,
+              progress: bool = True) -> dict:
+    """Maximum current speed (m/s) of the truth over [start, end], window by window.
+
+    Returns ``{"max_speed": value, "time": ..., "lon": ..., "lat": ..., "p99": ...}``
+    (p99: the mean over windows of the 99th percentile over ocean cells).
+    """
+    start, end = np.datetime64(start, "ns"), np.datetime64(end, "ns")
+    window = np.timedelta64(window, "ns")
+    edges = np.arange(start, end, window)
+    best = {"max_speed": -1.0}
+    p99 = []
+    for a in tqdm(edges, desc="max speed", disable=not progress, leave=False):
+        b = min(a + window - np.timedelta64(1, "ns"), end)
+        h = ocean.hindcast(a, b, region, step=step, progress=False)
+        sp = np.hypot(h["u"].values, h["v"].values)
+        k = int(np.argmax(sp))
+        ti, yi, xi = np.unravel_index(k, sp.shape)
+        p99.append(float(np.percentile(sp[:, ~h["land"].values], 99)))
+        if sp.flat[k] > best["max_speed"]:
+            best = {"max_speed": float(sp.flat[k]), "time": h.time.values[ti],
+                    "lon": float(h.lon[xi]), "lat": float(h.lat[yi])}
+    best["p99"] = float(np.mean(p99))
+    return best
+
+
+def shelf_tidal_share(ocean, issues, region=None, *, max_depth_m: float = 200.0) -> dict:
+    """Mean tidal variance share over shelf cells (depth < ``max_depth_m``), truth and forecast.
+
+    For each issue time, the truth over the forecast's 5 days and the forecast itself
+    are fitted with M2/K1 harmonics (`strandrisk.forecast_error.tidal_variance_share`).
+    """
+    depth = ocean.depth_m(region).values
+    shelf = (depth > 0) & (depth < max_depth_m)
+    if not shelf.any():
+        raise ValueError(f"shelf_tidal_share: no cell shallower than {max_depth_m} m in {region}")
+    truth, fcst = [], []
+    for t in issues:
+        fc = ocean.forecast(t, region)
+        tr = ocean.hindcast(fc.time.values[0], fc.time.values[-1], region)
+        truth.append(float(np.nanmean(fe.tidal_variance_share(tr).values[shelf])))
+        fcst.append(float(np.nanmean(fe.tidal_variance_share(fc).values[shelf])))
+    return {"truth": float(np.mean(truth)), "forecast": float(np.mean(fcst)),
+            "n_cells": int(shelf.sum())}
+
+
+def calibration_table(measured: dict) -> pd.DataFrame:
+    """Measured values beside the paper's and the target bands (one row per quantity)."""
+    rows = []
+    for name, (paper, lo, hi, unit, note) in TARGETS.items():
+        value = float(measured[name])
+        rows.append({"quantity": name, "measured": value, "paper": paper, "target_low": lo,
+                     "target_high": hi, "within_target": bool(lo <= value <= hi),
+                     "unit": unit, "note": note})
+    return pd.DataFrame(rows)
+
+
+def measure(ocean, *, n_forecasts: int = 16, region=None, max_speed_start="2022-01-01",
+            max_speed_end="2023-01-01", max_speed_step_h: float = 1.0,
+            shelf_region=(-115.0, -109.0, 23.0, 31.5), n_shelf_forecasts: int = 4,
+            seed: int = 0, progress: bool = True) -> tuple[dict, "xr.Dataset"]:  # noqa: F821
+    """Measure every calibration quantity; returns (values, skill-by-lead Dataset)."""
+    region = as_region(region) if region is not None else PAPER_REGION
+    issues = forecast_issues(ocean, n_forecasts, seed=seed)
+    skill = fe.pooled_skill(ocean, issues, region, progress=progress)
+    lead = skill["lead_h"].values
+    vc71 = float(skill["vector_correlation"].values[np.argmin(np.abs(lead - 71))])
+    ms = max_speed(ocean, max_speed_start, max_speed_end, region,
+                   step=np.timedelta64(int(round(max_speed_step_h * 3600)), "s"),
+                   progress=progress)
+    tid = shelf_tidal_share(ocean, forecast_issues(ocean, n_shelf_forecasts, seed=seed + 1),
+                            shelf_region)
+    values = {
+        "forecast_rmse_mean_over_leads": float(skill["rmse_mps"].mean()),
+        "vector_correlation_71h": vc71,
+        "max_speed": ms["max_speed"],
+        "tidal_share_shelf_truth": tid["truth"],
+        "tidal_share_shelf_forecast": tid["forecast"],
+        "max_speed_time": str(ms["time"])[:16], "max_speed_lon": ms["lon"],
+        "max_speed_lat": ms["lat"], "speed_p99": ms["p99"],
+        "n_forecasts": int(n_forecasts), "n_shelf_cells": tid["n_cells"],
+    }
+    return values, skill

@@ -1,0 +1,169 @@
+"""The synthetic ocean: determinism, lazy windows and boxes, land, tides, forecast error."""
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from strandrisk import forecast_error as fe
+from strandrisk.ocean import OceanSettings, SyntheticOcean
+from strandrisk.schema import check_currents
+from strandrisk.tides import OMEGA_K1, OMEGA_M2
+
+BOX = (-124.0, -122.0, 32.0, 34.0)  # open ocean off southern California, some islands
+T0, T1 = np.datetime64("2022-03-01T00"), np.datetime64("2022-03-02T00")
+
+
+@pytest.fixture(scope="module")
+def ocean():
+    return SyntheticOcean(seed=0)
+
+
+def test_contract_and_attrs(ocean):
+    h = ocean.hindcast(T0, T1, BOX)
+    check_currents(h, "hindcast")
+    assert h["u"].dtype == np.float32 and h.sizes["time"] == 25
+    assert np.all(np.diff(h.time.values) == np.timedelta64(1, "h"))
+    # Cells are aligned to multiples of 1/12 degree and cover the box.
+    assert np.allclose(h.lon.values * 12, np.round(h.lon.values * 12), atol=1e-6)
+    assert h.lon.values[0] <= BOX[0] and h.lon.values[-1] >= BOX[1]
+    assert "SYNTHETIC" in h.attrs["synthetic"]
+    assert h.attrs["ocean_wind_rms_mps"] == OceanSettings().wind_rms_mps
+    f = ocean.forecast(T0, BOX)
+    check_currents(f, "forecast")
+    assert f.sizes["time"] == 121 and f.time.values[0] == T0
+    assert f.time.values[-1] == T0 + np.timedelta64(120, "h")
+
+
+def test_deterministic_in_seed(ocean):
+    other = SyntheticOcean(seed=0)
+    a, b = ocean.hindcast(T0, T1, BOX), other.hindcast(T0, T1, BOX)
+    np.testing.assert_array_equal(a.u.values, b.u.values)
+    np.testing.assert_array_equal(ocean.forecast(T0, BOX).v.values,
+                                  other.forecast(T0, BOX).v.values)
+    c = SyntheticOcean(seed=1).hindcast(T0, T1, BOX)
+    assert float(np.abs(c.u - a.u).mean()) > 0.02
+
+
+def test_time_windows_concatenate(ocean):
+    a = ocean.hindcast(T0, T0 + np.timedelta64(40, "h"), BOX)
+    b1 = ocean.hindcast(T0, T0 + np.timedelta64(17, "h"), BOX)
+    b2 = ocean.hindcast(T0 + np.timedelta64(17, "h"), T0 + np.timedelta64(40, "h"), BOX)
+    joined = xr.concat([b1, b2.isel(time=slice(1, None))], dim="time", data_vars="minimal")
+    np.testing.assert_array_equal(joined.time.values, a.time.values)
+    np.testing.assert_allclose(joined.u.values, a.u.values, atol=2e-6)
+    np.testing.assert_allclose(joined.v.values, a.v.values, atol=2e-6)
+
+
+@pytest.mark.parametrize("kind", ["hindcast", "forecast"])
+def test_sub_box_is_crop(ocean, kind):
+    big, small = (-126.0, -120.0, 30.0, 35.0), (-124.5, -122.25, 31.5, 33.0)
+    if kind == "hindcast":
+        a, b = (ocean.hindcast(T0, T0 + np.timedelta64(6, "h"), r) for r in (big, small))
+    else:
+        a, b = (ocean.forecast(T0, r).isel(time=slice(0, 121, 30)) for r in (big, small))
+    crop = a.sel(lat=b.lat, lon=b.lon, method="nearest", tolerance=1e-6)
+    np.testing.assert_allclose(crop.u.values, b.u.values, atol=2e-6)
+    np.testing.assert_allclose(crop.v.values, b.v.values, atol=2e-6)
+
+
+def test_zero_on_land_but_no_wall(ocean):
+    box = (-118.0, -116.0, 31.0, 34.0)  # the coast of southern California / Baja
+    h = ocean.hindcast(T0, T1, box)
+    land = h.land.values
+    assert 0.1 < land.mean() < 0.9
+    assert float(np.abs(h.u.values[:, land]).max()) == 0.0
+    assert float(np.abs(h.v.values[:, land]).max()) == 0.0
+    # Ocean cells next to land keep flow (no no-normal-flow wall): onshore components too.
+    coast = ~land & (np.roll(land, 1, 1) | np.roll(land, -1, 1))
+    assert coast.sum() > 10
+    assert float(np.abs(h.u.values[:, coast]).mean()) > 0.01
+
+
+def test_lead0_close_to_truth_without_tides_and_error_grows(ocean):
+    box = (-135.0, -129.0, 24.0, 30.0)
+    issues = ocean.issue_times[[40, 47, 54, 61, 68, 75]]
+    truth = lambda: None  # noqa: E731
+    truth.hindcast = lambda a, b, r: ocean.hindcast(a, b, r, tides=False)
+    sk = fe.skill_by_lead((ocean.forecast(t, box) for t in issues), truth)
+    r, c = sk.rmse_mps.values, sk.vector_correlation.values
+    scale = float(np.sqrt((ocean.hindcast(issues[0], issues[0], box).u ** 2).mean() * 2))
+    assert r[0] < 0.3 * scale and c[0] > 1.7  # lead 0: only the eddies' analysis errors
+    assert r[0] < r[12] < r[36] and c[0] > c[12] > c[36]  # errors grow with lead time ...
+    assert r[72:].mean() > 3 * r[0] and c[72:].mean() < 0.5 * c[0]  # ... and stay large
+
+
+def _shelf_cell(ocean, box):
+    d = ocean.depth_m(box)
+    i, j = np.argwhere((d.values > 40) & (d.values < 150))[0]
+    return float(d.lon[j]), float(d.lat[i]), float(d.values[i, j])
+
+
+def test_tides_in_truth_not_in_forecast(ocean):
+    box = (-113.5, -112.0, 28.0, 29.5)  # the Gulf of California shelf
+    lon, lat, _ = _shelf_cell(ocean, box)
+    pt = dict(lon=[lon], lat=[lat], method="nearest")
+    t0 = ocean.issue_times[60]
+    truth = ocean.hindcast(t0, t0 + np.timedelta64(120, "h"), box).sel(**pt)
+    fc = ocean.forecast(t0, box).sel(**pt)
+    share_t = float(fe.tidal_variance_share(truth).squeeze())
+    share_f = float(fe.tidal_variance_share(fc).squeeze())
+    assert share_t > 0.2
+    assert share_f < 0.05 * share_t
+
+
+def test_tidal_amplitude_follows_depth(ocean):
+    """M2 semi-major axis = eta sqrt(g / H) (shallow-water wave), deep and shallow."""
+    s = ocean.settings
+    t0, t1 = np.datetime64("2022-05-01"), np.datetime64("2022-05-16")
+    for box in [(-140.0, -139.9, 25.0, 25.1), (-113.5, -112.0, 28.0, 29.5)]:
+        if box[0] < -130:
+            d = ocean.depth_m(box)
+            lon, lat, depth = float(d.lon[0]), float(d.lat[0]), float(d.values[0, 0])
+        else:
+            lon, lat, depth = _shelf_cell(ocean, box)
+        small = (lon - 0.01, lon + 0.01, lat - 0.01, lat + 0.01)
+        sel = dict(lon=lon, lat=lat, method="nearest")
+        with_t = ocean.hindcast(t0, t1, small).sel(**sel)[["u", "v"]]
+        tide = with_t - ocean.hindcast(t0, t1, small, tides=False).sel(**sel)[["u", "v"]]
+        t = (tide.time.values - ocean.start) / np.timedelta64(1, "s")
+        a = np.stack([np.cos(OMEGA_M2 * t), np.sin(OMEGA_M2 * t),
+                      np.cos(OMEGA_K1 * t), np.sin(OMEGA_K1 * t)], axis=1)
+        (uc, us, *_), *_ = np.linalg.lstsq(a, tide.u.values.astype(float), rcond=None)
+        (vc, vs, *_), *_ = np.linalg.lstsq(a, tide.v.values.astype(float), rcond=None)
+        p, q = uc**2 + us**2 + vc**2 + vs**2, uc * vs - us * vc
+        major = np.sqrt(0.5 * (p + np.sqrt(p**2 - 4 * q**2)))
+        expect = s.tide_m2_elevation_m * np.sqrt(9.81 / max(depth, s.tide_min_depth_m))
+        assert major == pytest.approx(min(expect, s.tide_max_mps), rel=0.02), (box, depth)
+
+
+def test_eddy_drift_westward(ocean):
+    tab = ocean.eddy_table
+    assert tab.size > 500
+    assert np.all(np.median(tab.cx_mps) < -0.02)
+    r_km = tab.radius_m / 1e3
+    assert 60 < np.median(r_km) < 110
+
+
+def test_bad_input(ocean):
+    with pytest.raises(ValueError, match="outside the covered period"):
+        ocean.hindcast("2021-12-31", "2022-01-02", BOX)
+    with pytest.raises(ValueError, match="outside the covered period"):
+        ocean.hindcast("2023-04-01", "2023-05-01", BOX)
+    with pytest.raises(ValueError, match="outside the synthetic ocean's domain"):
+        ocean.hindcast(T0, T1, (-170.0, -165.0, 20.0, 25.0))
+    with pytest.raises(ValueError, match="daily at 00 UTC from 2022-01-01"):
+        ocean.forecast("2022-03-01T06", BOX)
+    with pytest.raises(ValueError, match="not a forecast issue time"):
+        ocean.forecast("2023-04-02", BOX)
+    with pytest.raises(ValueError, match="not a time"):
+        ocean.forecast("yesterday", BOX)
+
+
+def test_lazy_hindcast_equals_eager(ocean):
+    a = ocean.hindcast(T0, T1, BOX)
+    b = ocean.hindcast(T0, T1, BOX, lazy=True)
+    assert b["u"].chunks is not None  # dask-backed, computed chunk by chunk
+    check_currents(b, "lazy hindcast")
+    np.testing.assert_array_equal(a.u.values, b.u.values)
+    np.testing.assert_array_equal(a.v.values, b.v.values)
+    assert b.attrs["synthetic"] == a.attrs["synthetic"]
