@@ -30,3 +30,12 @@ ocean_max_speed_days: 5       # days searched for the maximum speed
 ocean_max_speed_step_h: 24.0     # sampling step of that search [h]
 ocean_spectrum_days: 6        # length of the tidal spectrum series [days]
 ocean_n_drifters: 20           # drifters for the separation by lead
+# 01_stranding_study
+floater_seed: 0             # seed of the floaters' starts
+n_floaters: 100             # free floaters (paper: 10,000)
+durations_days: [2, 5]        # drift durations [days] (paper: 10 and 90)
+start_span_days: 3.0       # start times uniform over this span of 2022 [days]
+field_step_h: 6.0           # hindcast sampling step fed to the simulator [h]
+traj_step_h: 6.0            # saved trajectory step [h]
+rate_bin_deg: 2.5           # bin of the stranding-rate map [deg]
+n_examples: 6             # stranded trajectories shown

@@ -1,0 +1,55 @@
+import numpy as np
+import xarray as xr
+
+from strandrisk import analytic as an
+from strandrisk import stranding
+from strandrisk.simulation import simulate
+
+T0 = an.DEFAULT_START
+DAY = np.timedelta64(1, "D")
+
+
+def world():
+    ds = an.double_gyre(epsilon=0.25, resolution_deg=0.05,
+                        times=(T0, T0 + 8 * DAY, np.timedelta64(6, "h")))
+    lo, la = np.meshgrid(ds.lon.values, ds.lat.values)
+    mask = (np.hypot(lo - 0.9, la + 0.3) < 0.2) | (np.hypot(lo + 1.0, la - 0.4) < 0.15)
+    obst = xr.Dataset({"obstacle": (("lat", "lon"), mask)},
+                      coords={"lat": ds.lat.values, "lon": ds.lon.values})
+    return ds, obst
+
+
+def test_one_long_run_answers_the_shorter_duration():
+    ds, obst = world()
+    s = stranding.StudySettings(n_floaters=300, seed=2, durations_days=(1, 4),
+                                first_start="2022-01-01T00:00", start_span_days=2,
+                                traj_step_h=0)
+    r = stranding.run_study(ds, obst, s, region=(-1.9, 1.9, -0.9, 0.9), progress=False)
+    lon0, lat0, t0 = stranding.sample_starts(obst, s, (-1.9, 1.9, -0.9, 0.9))
+    np.testing.assert_array_equal(r.start_lon.values, lon0)
+    short = simulate(ds, lon0, lat0, t0, duration=DAY, obstacles=obst,
+                     region=(-1.9, 1.9, -0.9, 0.9), progress=False)
+    lab = stranding.outcome_after(r, 1)
+    np.testing.assert_array_equal(lab == "stranded", short.outcome.values == 2)
+    np.testing.assert_array_equal(lab == "left_region", short.outcome.values == 3)
+    assert (lab == "stranded").sum() > 0 and (lab == "left_region").sum() > 0
+
+    tab = stranding.summarize(r, (1, 4))
+    for _, g in tab.groupby("duration_days"):
+        assert g["count"].sum() == 300  # every floater in exactly one class
+    assert ((tab.ci_low <= tab.share) & (tab.share <= tab.ci_high)).all()
+    # stopping is final: shares of stranded and left grow with the duration
+    s1, s4 = (tab[(tab.outcome == "stranded") & (tab.duration_days == d)].share.item()
+              for d in (1, 4))
+    assert s4 >= s1
+    rates = stranding.rate_map(r, 4, bin_deg=0.5, region=(-1.9, 1.9, -0.9, 0.9))
+    assert int(rates["n"].sum()) == 300
+    assert int(rates["count"].sum()) == int((stranding.outcome_after(r, 4) == "stranded").sum())
+    d = stranding.drift_before_stranding(r)
+    assert (d.path_km >= d.distance_km - 1e-6).all()  # a path is never shorter than its chord
+    assert (d.days_to_strand <= 4).all()
+
+
+def test_paper_shares_are_the_papers():
+    assert stranding.PAPER_SHARES[10] == {"stranded": 0.0167, "left_region": 0.0178}
+    assert stranding.PAPER_SHARES[90] == {"stranded": 0.0504, "left_region": 0.1875}
