@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 PRESET ?= default
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup reproduce test test-slow lab lock data bench clean-figures
+.PHONY: setup reproduce test test-slow lab lock data bench peers
 
 setup: $(STAMP)
 
@@ -36,5 +36,15 @@ lock:
 data: setup
 	$(BIN)/python data/build.py
 
-bench: setup
-	$(BIN)/python benchmarks/run_all.py
+# Benchmarks against named peers, on demand (never part of `make test`). Each peer
+# lives in its own venv, pinned with hashes: OceanParcels needs xarray<2025, zarr<3.
+peers: .venv-parcels/.installed .venv-hj/.installed
+
+.venv-%/.installed: benchmarks/requirements-%.txt
+	test -x .venv-$*/bin/python || $(PYTHON) -m venv .venv-$*
+	.venv-$*/bin/python -m pip install --quiet --require-hashes --no-deps -r $<
+	touch $@
+
+BENCHES := bench_ocean bench_distance bench_drift bench_hj bench_benchmark
+bench: setup peers
+	for b in $(BENCHES); do echo "== $$b"; $(BIN)/python benchmarks/$$b.py || exit 1; done
