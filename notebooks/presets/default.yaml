@@ -8,7 +8,7 @@ dpi: 150                    # figure resolution [dots per inch]
 # 04-06 missions, benchmark, statistics
 ocean_seed: 0               # synthetic ocean seed
 mission_seed: 0             # mission generator seed
-n_missions: 30              # missions (paper: 1146)
+n_missions: 60              # missions (paper: 1146)
 box_half_deg: 3.0           # half side of the mission box [deg]
 horizon_h: 240.0            # mission horizon T_max [h]
 ttr_min_h: 120.0            # true time-to-reach window at the start [h]
