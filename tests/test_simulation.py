@@ -429,3 +429,30 @@ def test_compacted_two_thread_floater_batches_equal_the_plain_loop():
     assert (a.outcome.values == OUTCOME_FLAGS["left_region"]).sum() > 10
     for name in ("outcome", "end_time", "end_lon", "end_lat", "path_length_km"):
         np.testing.assert_array_equal(a[name].values, b[name].values)
+
+
+def test_source_sampled_every_few_hours_from_its_first_time():
+    """A window starting off the source's 3-hour grid, right after its first time."""
+    from strandrisk import analytic
+
+    region = (-1.0, 1.0, -1.0, 1.0)
+    times = np.arange(np.datetime64("2022-01-01T00"), np.datetime64("2022-01-03T01"),
+                      np.timedelta64(3, "h"))
+    truth = analytic.uniform_current(0.2, 0.1, region=region, resolution_deg=0.1, times=times)
+
+    class ThreeHourly:
+        start, end = times[0], times[-1]
+
+        def hindcast(self, start, end, region=None):
+            t = truth.time.values
+            if np.datetime64(start, "ns") < t[0] or np.datetime64(end, "ns") > t[-1]:
+                raise ValueError(f"outside the covered period: {start}..{end}")
+            keep = (t >= np.datetime64(start, "ns")) & (t <= np.datetime64(end, "ns"))
+            return truth.isel(time=np.nonzero(keep)[0])
+
+    t0 = np.datetime64("2022-01-01T02:40", "ns")
+    kw = dict(duration=np.timedelta64(1, "D"), region=region, progress=False)
+    streamed = simulate(ThreeHourly(), [0.0], [0.0], t0, **kw)
+    direct = simulate(truth, [0.0], [0.0], t0, **kw)
+    assert float(streamed.end_lon[0]) == pytest.approx(float(direct.end_lon[0]), abs=1e-9)
+    assert float(streamed.end_lat[0]) == pytest.approx(float(direct.end_lat[0]), abs=1e-9)

@@ -348,9 +348,17 @@ class _HindcastSource:
         ds = self._fetch(start, end)
         t = ds[TIME].values.astype("datetime64[ns]")
         if t.size and (t[0] > start or t[-1] < end):
-            # Ask again with one source step of margin on either side.
+            # Ask again with one source step of margin on either side, kept inside the
+            # source's coverage (a source sampled every few hours from its first time
+            # returns only the levels inside [start, end]).
             step = (t[1] - t[0]) if t.size > 1 else np.timedelta64(1, "h")
-            ds = self._fetch(start - step, end + step)
+            lo, hi = start - step, end + step
+            first, last = getattr(self.source, "start", None), getattr(self.source, "end", None)
+            if first is not None:
+                lo = max(lo, np.datetime64(first, "ns"))
+            if last is not None:
+                hi = min(hi, np.datetime64(last, "ns"))
+            ds = self._fetch(lo, hi)
             t = ds[TIME].values.astype("datetime64[ns]")
         if ds[LON].size != self.lon.size or ds[LAT].size != self.lat.size:
             raise ValueError("simulate: the current source changed its grid between windows")
