@@ -4,6 +4,8 @@ Two problems of the issue's size (200 x 200 grid, 5-day horizon, hourly saved va
 
 * ``gyre+obstacle`` -- time-varying currents (a double gyre peaking at 1.4 m/s, 14x
   the thrust) and one obstacle of 1 x 1 degree on the 1/12-degree grid: wall times.
+* ``mission74`` -- the size a controller solves ~30 times per mission: a 74 x 74 box
+  (1/12 degree) cut from ``gyre+obstacle`` (holding part of the obstacle), 5 days.
 * ``zermelo`` -- a uniform current of the same size (0.02-degree grid), where the
   minimum time to reach the disc has a closed form: wall times and each solver's
   error against it (cells with 0 < closed form < 100 h; the front near 120 h is
@@ -61,6 +63,13 @@ def gyre_problem(epsilon=0.25):
     obstacle = (np.abs(LON - (c_lon + 2.0)) <= 0.5) & (np.abs(LAT - (c_lat - 3.0)) <= 0.5)
     obs = xr.Dataset({"obstacle": (("lat", "lon"), obstacle)}, coords={"lat": lat, "lon": lon})
     return ds, obs, (float(c_lon), float(c_lat), 0.1)
+
+
+def mission_problem(epsilon=0.25):
+    ds, obs, _ = gyre_problem(epsilon)
+    cut = dict(lat=slice(60, 134), lon=slice(100, 174))
+    box = ds.isel(**cut)
+    return box, obs.isel(**cut), (float(box.lon[37]), float(box.lat[37]), 0.1)
 
 
 def zermelo_problem():
@@ -134,18 +143,21 @@ def main():
     rows = []
     gyre, gyre_obs, gyre_target = gyre_problem()
     new_gyre = gyre_problem(epsilon=0.3)[0]  # another forecast, same shape
+    mission, mission_obs, mission_target = mission_problem()
+    new_mission = mission_problem(epsilon=0.3)[0]
     zer, _, zer_target = zermelo_problem()
     new_zer = zer.copy()
     new_zer["u"] = zer["u"] * np.float32(1.0)  # same field, new arrays
     exact = exact_h(zer, zer_target)
 
-    print(f"grid {N}x{N}, horizon 5 d, {TIMES[2]} currents, hourly saves; "
+    print(f"grid {N}x{N} (mission74: 74x74), horizon 5 d, {TIMES[2]} currents, hourly saves; "
           f"u_max {U_MAX} m/s", flush=True)
     for name, (ds, obs, target, new) in {
         "gyre+obstacle": (gyre, gyre_obs, gyre_target, new_gyre),
+        "mission74": (mission, mission_obs, mission_target, new_mission),
         "zermelo": (zer, None, zer_target, new_zer),
     }.items():
-        for acc in ("high", "medium", "very_high"):
+        for acc in ("high",) if name == "mission74" else ("high", "medium", "very_high"):
             s = SolverSettings.with_accuracy(acc)
             sol, sol2, cold, warm = time_ours(ds, obs, target, new, s)
             row = dict(problem=name, solver=f"strandrisk {acc}", cold_s=cold, warm_s=warm)
@@ -174,10 +186,10 @@ def main():
           f"{'mean err h':>10s} {'max err h':>9s} {'missing':>8s} {'saved MB':>9s}")
     for r in rows:
         e = r.get("err", (np.nan, np.nan, np.nan))
-        print(f"{r['problem']:15s} {r['solver']:26s} {r['cold_s']:8.2f} {r['warm_s']:8.2f} "
+        print(f"{r['problem']:15s} {r['solver']:26s} {r['cold_s']:8.2f} {r['warm_s']:8.3f} "
               f"{e[0]:10.3f} {e[1]:9.3f} {e[2]:8.4f} {r.get('saved_mb', np.nan):9.1f}")
     print()
-    for name in ("gyre+obstacle", "zermelo"):
+    for name in ("gyre+obstacle", "mission74", "zermelo"):
         ours = next(r for r in rows if r["problem"] == name and r["solver"] == "strandrisk high")
         peer = [r for r in rows if r["problem"] == name and r["solver"].startswith("hj_")]
         if peer:

@@ -406,3 +406,61 @@ def test_settings_presets_and_refine():
     sol = solve_mtr(ds, (0.2, 0.1, 0.2), u_max_mps=U_MAX, settings=SolverSettings(refine=2))
     assert sol.sizes["lat"] == 2 * ds.sizes["lat"] - 1
     assert sol.attrs["solver_refine"] == 2
+
+
+# ------------------------------------------------------- fast paths vs reference
+def test_near_blocked_matches_brute_force():
+    rng = np.random.default_rng(7)
+    blocked = rng.uniform(size=(17, 23)) < 0.07
+    for axis in (0, 1):
+        for k in (1, 2, 3):
+            got = np.asarray(schemes.near_blocked(jnp.asarray(blocked), axis, k))
+            want = np.zeros_like(blocked)
+            for j in range(blocked.shape[0]):
+                for i in range(blocked.shape[1]):
+                    if axis == 0:
+                        want[j, i] = blocked[max(j - k, 0):j + k + 1, i].any()
+                    else:
+                        want[j, i] = blocked[j, max(i - k, 0):i + k + 1].any()
+            assert (got == want).all(), (axis, k)
+
+
+@pytest.mark.parametrize("order", [1, 2, 3])
+def test_tvd_rk_stage_table_matches_the_unrolled_step(order):
+    # The kernel's stage form a_s phi_0 + b_s E(phi_{s-1}, tau + c_s dtau) against
+    # Shu-Osher's unrolled steps, on dphi/dtau = -phi tau (exact: exp(-tau^2/2)).
+    def rate(p, t):
+        return -p * t, jnp.zeros(p.shape, bool)
+
+    def post(p, m):
+        return p
+
+    phi, tau, dtau = jnp.asarray([1.0, 2.0], jnp.float32), 0.3, 0.1
+    want = schemes.tvd_rk_step(rate, post, phi, tau, dtau, order)
+    a, b, c = schemes.TVD_RK[order]
+    p = phi
+    for s in range(order):
+        p = a[s] * phi + b[s] * (p + dtau * rate(p, tau + c[s] * dtau)[0])
+    np.testing.assert_allclose(np.asarray(p), np.asarray(want), rtol=1e-6)
+    exact = np.asarray(phi) * np.exp(-((tau + dtau) ** 2 - tau**2) / 2)
+    assert np.abs(np.asarray(p) - exact).max() < 10 * dtau ** (order + 1)
+
+
+def test_wall_free_branch_equals_walled_solve_away_from_the_obstacle():
+    # No obstacle: the kernel takes its wall-free branch. With a far obstacle it takes
+    # the walled one; beyond what the obstacle can influence in 72 h (characteristics at
+    # <= |c| + u = 0.154 m/s, ~0.36 deg) the two must agree.
+    ds = uniform((0.05, 0.02))
+    target = (0.2, 0.1, 0.2)
+    free = solve_mtr(ds, target, u_max_mps=U_MAX)
+    walled = solve_mtr(ds, target, u_max_mps=U_MAX,
+                       obstacles=obstacle_ds(ds, (-1.0, -0.9), (-1.0, -0.9)))
+    LON, LAT = np.meshgrid(ds.lon.values, ds.lat.values)
+    far = np.hypot(np.maximum(LON + 0.9, 0.0), np.maximum(LAT + 0.9, 0.0)) > 0.6
+    a, b = free.ttr_h.values[:, far], walled.ttr_h.values[:, far]
+    assert (np.isnan(a) == np.isnan(b)).all()
+    assert np.isfinite(a).sum() > 1000
+    np.testing.assert_allclose(a, b, atol=1e-3, equal_nan=True)
+    np.testing.assert_allclose(free.dvalue_dx.values[:, far], walled.dvalue_dx.values[:, far],
+                               atol=1e-4, rtol=1e-4)
+    assert np.isinf(walled.value.values[:, ~far]).any() and np.isfinite(free.value.values).all()

@@ -141,12 +141,16 @@ class SolverSettings:
 
 
 # ------------------------------------------------------------------------ the kernel
-def _interp_time(f, field_t, t):
-    """Linear interpolation of ``f`` (nt, ny, nx) at time ``t`` (clamped to the window)."""
+def _time_weights(field_t, t):
+    """Index ``i`` and weight ``w`` of linear interpolation at ``t`` (clamped to the window).
+
+    ``compare_all`` search: no while loop per stage (the default scan search is one).
+    """
     nt = field_t.shape[0]
-    i = jnp.clip(jnp.searchsorted(field_t, t, side="right") - 1, 0, nt - 2)
+    i = jnp.clip(jnp.searchsorted(field_t, t, side="right", method="compare_all") - 1,
+                 0, nt - 2)
     w = jnp.clip((t - field_t[i]) / (field_t[i + 1] - field_t[i]), 0.0, 1.0)
-    return (1.0 - w) * f[i] + w * f[i + 1]
+    return i, w
 
 
 def _godunov_slope(p_m, p_p, v_n, q_other, ueff):
@@ -166,16 +170,7 @@ def _godunov_slope(p_m, p_p, v_n, q_other, ueff):
     return jnp.where(p_m <= p_p, up, down)
 
 
-def _neighbours(mask, axis):
-    """(mask of the - neighbour, mask of the + neighbour) along ``axis`` (False off-grid)."""
-    m = jnp.moveaxis(mask, axis, -1)
-    f = jnp.zeros_like(m[..., :1])
-    lo = jnp.concatenate([f, m[..., :-1]], axis=-1)
-    hi = jnp.concatenate([m[..., 1:], f], axis=-1)
-    return jnp.moveaxis(lo, -1, axis), jnp.moveaxis(hi, -1, axis)
-
-
-def _slopes(J, vx, vy, obstacle, j_high, inv_dx, inv_dy, ueff, scheme):
+def _slopes(J, vx, vy, obstacle, j_high, inv_dx, inv_dy, ueff, scheme, walled):
     """One-sided slopes (s/m); Godunov next to unsafe cells. Returns them and the mask.
 
     *Unsafe* cells are obstacles and cells whose value exceeds every obstacle-free value
@@ -185,16 +180,23 @@ def _slopes(J, vx, vy, obstacle, j_high, inv_dx, inv_dy, ueff, scheme):
     are first order and collapse to the Godunov slope, so the cap travels only along
     characteristics: upstream at the net speed ``|v_n| - ueff`` where the current into
     the unsafe set beats the thrust, not at all where the vessel can hold off.
+    ``walled`` (static): False skips all of this (no obstacle, so nothing is unsafe).
     """
+    fxm, fxp, hxm, hxp = schemes.one_sided_differences(J, 1, scheme)
+    fym, fyp, hym, hyp = schemes.one_sided_differences(J, 0, scheme)
+    if not walled:
+        unsafe = jnp.zeros_like(obstacle)
+        return hxm * inv_dx, hxp * inv_dx, hym * inv_dy, hyp * inv_dy, unsafe
     unsafe = obstacle | (J > j_high)
-    dxm, dxp = schemes.upwind_differences(J, unsafe, 1, scheme)
-    dym, dyp = schemes.upwind_differences(J, unsafe, 0, scheme)
-    px_m, px_p = dxm * inv_dx, dxp * inv_dx
-    qy_m, qy_p = dym * inv_dy, dyp * inv_dy
-    w, e = _neighbours(unsafe, 1)
-    s, n = _neighbours(unsafe, 0)
-    on_x = unsafe | w | e
-    on_y = unsafe | s | n
+    k = schemes.HALF_WIDTH[scheme]
+    near_x = schemes.near_blocked(unsafe, 1, k)
+    near_y = schemes.near_blocked(unsafe, 0, k)
+    px_m = jnp.where(near_x, fxm, hxm) * inv_dx
+    px_p = jnp.where(near_x, fxp, hxp) * inv_dx
+    qy_m = jnp.where(near_y, fym, hym) * inv_dy
+    qy_p = jnp.where(near_y, fyp, hyp) * inv_dy
+    on_x = schemes.near_blocked(unsafe, 1, 1)
+    on_y = schemes.near_blocked(unsafe, 0, 1)
     gx = _godunov_slope(px_m, px_p, vx, 0.5 * (qy_m + qy_p), ueff)
     px_m = jnp.where(on_x, gx, px_m)
     px_p = jnp.where(on_x, gx, px_p)
@@ -214,69 +216,96 @@ def _descent_slope(s_m, s_p):
 @functools.partial(jax.jit, static_argnames=("scheme", "rk_order"))
 def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_cap, j_high,
                 ueff, cfl, *, scheme, rk_order):
-    """Backward MTR from ``save_t[-1]``; returns J (s) and the policy slopes at ``save_t``.
+    """Backward MTR from ``save_t[-1]``; returns TTR (h), J (h) and the policy slopes.
 
     ``u, v`` (nt, ny, nx) m/s; ``field_t`` (nt,) and ``save_t`` (ns,) seconds on one
     clock, ``save_t`` evenly spaced; ``inv_dx`` (ny, 1) and ``inv_dy`` 1/m per cell.
+    Outputs are on ``save_t`` ascending.
+
+    Layout (each choice measured, see benchmarks/bench_hj.py): a reversed ``scan`` over
+    the saved times stacks TTR, J and the slopes straight into ascending order (no
+    reversal or post-pass over the whole tube); with no obstacle cell a wall-free copy
+    of the solve runs (``lax.cond`` on the traced mask: both live in one executable, so
+    adding or removing obstacles does not recompile), which skips the unsafe masks and
+    the Godunov slopes, about half of each stage's cost.
     """
+    f32 = jnp.float32
     t_end = save_t[-1]
     interval = save_t[1] - save_t[0]
     # CFL: sum over axes of max |dH/dp_i| / h_i, bounded over the whole window.
     rate_max = jnp.max((jnp.abs(u) + ueff) * inv_dx + (jnp.abs(v) + ueff) * inv_dy)
     n_sub = jnp.maximum(1, jnp.ceil(interval * rate_max / cfl)).astype(jnp.int32)
     dtau = interval / n_sub.astype(interval.dtype)
-    def evaluate(J, tau):
-        """dJ/dtau and the policy slopes of J at tau (XLA drops what a caller ignores)."""
-        t = t_end - tau
-        vx = _interp_time(u, field_t, t)
-        vy = _interp_time(v, field_t, t)
-        px_m, px_p, qy_m, qy_p, unsafe = _slopes(J, vx, vy, obstacle, j_high, inv_dx, inv_dy,
-                                                 ueff, scheme)
-        p = 0.5 * (px_m + px_p)
-        q = 0.5 * (qy_m + qy_p)
-        ham = p * vx + q * vy - ueff * jnp.sqrt(p * p + q * q)
-        # Local Lax-Friedrichs: alpha_i >= |dH/dp_i| = |v_i - ueff p_i/|p|| <= |v_i| + ueff.
-        diss = (0.5 * (jnp.abs(vx) + ueff) * (px_p - px_m)
-                + 0.5 * (jnp.abs(vy) + ueff) * (qy_p - qy_m))
-        dj = jnp.where(target, -1.0, jnp.where(obstacle, 0.0, ham + diss))  # l = -1 in T
-        off = unsafe | target
-        gx = jnp.where(off, 0.0, _descent_slope(px_m, px_p))
-        gy = jnp.where(off, 0.0, _descent_slope(qy_m, qy_p))
-        return dj, gx, gy
-
-    def rate(J, tau):
-        return evaluate(J, tau)[0], obstacle
-
-    def post(J, mask):
-        return jnp.where(obstacle | mask, j_cap, jnp.minimum(J, j_cap))
-
-    def interval_step(J, k):
-        tau0 = k.astype(interval.dtype) * interval
-        # The first stage's evaluation also gives the policy slopes at this saved time.
-        dj, gx, gy = evaluate(J, tau0)
-        out = (J, gx, gy)
-
-        def sub(s, Jc):
-            return schemes.tvd_rk_step(rate, post, Jc, tau0 + s.astype(dtau.dtype) * dtau,
-                                       dtau, rk_order)
-
-        J = schemes.tvd_rk_step(rate, post, J, tau0, dtau, rk_order, first=(dj, obstacle))
-        J = jax.lax.fori_loop(1, n_sub, sub, J)
-        return J, out
-
-    J0 = post(g0, jnp.zeros_like(obstacle))
+    a_rk, b_rk, c_rk = (jnp.asarray(x, f32) for x in schemes.TVD_RK[rk_order])
     ns = save_t.shape[0]
-    J_last, (Js, gxs, gys) = jax.lax.scan(interval_step, J0, jnp.arange(ns - 1))
-    _, gx_last, gy_last = evaluate(J_last, t_end - save_t[0])
-    # The scan runs backward in time (tau = t_end - t); return ascending time.
-    Js = jnp.concatenate([J_last[None], Js[::-1]])
-    gxs = jnp.concatenate([gx_last[None], gxs[::-1]])
-    gys = jnp.concatenate([gy_last[None], gys[::-1]])
-    # D* = t_end + J* - t where J* <= 0 (paper); NaN elsewhere; J* = +inf where unsafe.
-    unsafe = obstacle[None] | (Js > j_high)
-    ttr = t_end + Js - save_t[:, None, None]
-    ttr_h = jnp.where((Js <= 0) & ~unsafe, jnp.maximum(ttr, 0.0) / 3600.0, jnp.nan)
-    value_h = jnp.where(unsafe, jnp.inf, Js / 3600.0)
+
+    def post(J):  # the hard constraint: the cap in obstacles, nothing above it elsewhere
+        return jnp.where(obstacle, j_cap, jnp.minimum(J, j_cap))
+
+    def solve(walled):
+        def evaluate(J, tau):
+            """dJ/dtau and the policy slopes of J at tau."""
+            t = t_end - tau
+            i, w = _time_weights(field_t, t)
+            vx = (1.0 - w) * u[i] + w * u[i + 1]
+            vy = (1.0 - w) * v[i] + w * v[i + 1]
+            px_m, px_p, qy_m, qy_p, unsafe = _slopes(J, vx, vy, obstacle, j_high, inv_dx,
+                                                     inv_dy, ueff, scheme, walled)
+            p = 0.5 * (px_m + px_p)
+            q = 0.5 * (qy_m + qy_p)
+            ham = p * vx + q * vy - ueff * jnp.sqrt(p * p + q * q)
+            # Local Lax-Friedrichs: alpha_i >= |dH/dp_i| = |v_i - ueff p_i/|p|| <= |v_i| + ueff.
+            diss = (0.5 * (jnp.abs(vx) + ueff) * (px_p - px_m)
+                    + 0.5 * (jnp.abs(vy) + ueff) * (qy_p - qy_m))
+            dj = jnp.where(target, -1.0, ham + diss)  # l = -1 in T
+            if walled:
+                dj = jnp.where(obstacle, 0.0, dj)
+            off = unsafe | target
+            gx = jnp.where(off, 0.0, _descent_slope(px_m, px_p))
+            gy = jnp.where(off, 0.0, _descent_slope(qy_m, qy_p))
+            return dj, gx, gy
+
+        def step(J, tau, dj=None):
+            """One TVD-RK step from tau (``dj``: the first stage's rate, if known)."""
+            base = J
+            for st in range(rk_order):
+                if st > 0 or dj is None:
+                    dj = evaluate(J, tau + c_rk[st] * dtau)[0]
+                J = post(a_rk[st] * base + b_rk[st] * post(J + dtau * dj))
+            return J
+
+        def saved(J, j, gx, gy):
+            """Saved time ``j``: D* = t_end + J* - t where J* <= 0 (paper), NaN elsewhere.
+
+            J* in hours (+inf where unsafe) and the policy slopes beside it.
+            """
+            unsafe = obstacle | (J > j_high)
+            ttr = t_end + J - save_t[j]
+            ttr_h = jnp.where((J <= 0) & ~unsafe, jnp.maximum(ttr, 0.0) / 3600.0, jnp.nan)
+            value_h = jnp.where(unsafe, jnp.inf, J / 3600.0)
+            return ttr_h, value_h, gx, gy
+
+        def interval_step(J, j):
+            tau0 = (ns - 1 - j).astype(f32) * interval  # saved time j, backward in tau
+            # The first stage's evaluation also gives the policy slopes at this saved time.
+            dj, gx, gy = evaluate(J, tau0)
+
+            def advance(J):
+                J = step(J, tau0, dj)
+                return jax.lax.fori_loop(
+                    1, n_sub, lambda i, Jc: step(Jc, tau0 + i.astype(f32) * dtau), J)
+
+            # Saved time 0 (t_start) needs only its slopes: no step past it.
+            return jax.lax.cond(j > 0, advance, lambda J: J, J), saved(J, j, gx, gy)
+
+        def run(_):
+            # reverse=True: the scan starts at t_end and stacks each output at its index,
+            # so the tube comes out in ascending time with no reversal or concatenation.
+            return jax.lax.scan(interval_step, post(g0), jnp.arange(ns), reverse=True)[1]
+
+        return run
+
+    ttr_h, value_h, gxs, gys = jax.lax.cond(jnp.any(obstacle), solve(True), solve(False), None)
     return ttr_h, value_h, gxs, gys, n_sub
 
 
@@ -385,7 +414,11 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
         outside the box, inside an obstacle, or smaller than one cell.
     """
     s = settings or SolverSettings()
-    check_currents(currents, "solve_mtr: currents")
+    # (NaN is checked below on the plain arrays: xarray's isnull costs ~10 ms per solve.)
+    check_currents(currents, "solve_mtr: currents", check_nan=False)
+    for name in ("u", "v"):
+        if np.isnan(currents[name].values).any():
+            raise ValueError(f"solve_mtr: currents: variable '{name}' contains NaN")
     if not np.isfinite(u_max_mps) or u_max_mps <= 0:
         raise ValueError(f"solve_mtr: u_max_mps must be > 0, got {u_max_mps}")
     if not 0 <= disturbance_mps < u_max_mps:
@@ -431,8 +464,9 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
     # Terminal cost: distance to the disc as a time at the fastest possible speed, so
     # that its slope matches the slopes of J* on the reachable side of the front (a
     # steeper g would make a strong kink at J* = 0 that the scheme smears into the tube).
-    v_max = float(np.sqrt(np.max(cur["u"].values.astype(np.float64) ** 2
-                                 + cur["v"].values.astype(np.float64) ** 2)))
+    u_arr = np.asarray(cur["u"].values, np.float32)
+    v_arr = np.asarray(cur["v"].values, np.float32)
+    v_max = float(np.sqrt(np.max(u_arr.astype(np.float64) ** 2 + v_arr.astype(np.float64) ** 2)))
     # (+1 s outside the frozen cells, so that J <= 0 at t_end exactly on the target.)
     g0 = np.where(target_mask, 0.0, np.maximum(dist_deg - t_r, 0.0) * M_PER_DEG
                   / (u_max_mps + v_max) + 1.0).astype(np.float32)
@@ -444,7 +478,7 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
 
     f32 = jnp.float32
     ttr_h, value_h, gxs, gys, n_sub = _mtr_kernel(
-        jnp.asarray(cur["u"].values, f32), jnp.asarray(cur["v"].values, f32),
+        jnp.asarray(u_arr), jnp.asarray(v_arr),
         jnp.asarray(field_s, f32), jnp.asarray(save_s, f32), jnp.asarray(inv_dx, f32),
         f32(inv_dy), jnp.asarray(target_mask), jnp.asarray(obstacle), jnp.asarray(g0),
         f32(j_cap), f32(j_high), f32(u_max_mps - disturbance_mps), f32(s.cfl),

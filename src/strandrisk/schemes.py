@@ -45,12 +45,18 @@ def _pad_linear(phi: jnp.ndarray, k: int, axis: int) -> jnp.ndarray:
 
 
 def _weno3(dm1, d0, dp1):
-    """WENO3 derivative from three consecutive differences, biased toward ``dm1``."""
+    """WENO3 derivative from three consecutive differences, biased toward ``dm1``.
+
+    (The one-division form ``p1 + b1 / (b1 + 2 b0) (p0 - p1)`` is algebraically equal
+    but measured up to 8x slower in XLA's CPU fusion of the full solver: kept as is.)
+    """
     p0 = 1.5 * d0 - 0.5 * dm1
     p1 = 0.5 * (d0 + dp1)
     eps = _EPS_REL * jnp.maximum(jnp.maximum(dm1 * dm1, d0 * d0), dp1 * dp1) + _EPS_ABS
-    a0 = (1.0 / 3.0) / (eps + (d0 - dm1) ** 2) ** 2
-    a1 = (2.0 / 3.0) / (eps + (dp1 - d0) ** 2) ** 2
+    b0 = (eps + (d0 - dm1) ** 2) ** 2
+    b1 = (eps + (dp1 - d0) ** 2) ** 2
+    a0 = (1.0 / 3.0) / b0
+    a1 = (2.0 / 3.0) / b1
     return (a0 * p0 + a1 * p1) / (a0 + a1)
 
 
@@ -71,6 +77,55 @@ def _weno5(v1, v2, v3, v4, v5):
     return (a1 * f1 + a2 * f2 + a3 * f3) / (a1 + a2 + a3)
 
 
+def one_sided_differences(phi: jnp.ndarray, axis: int, scheme: str):
+    """First-order and high-order one-sided differences of ``phi`` along ``axis``.
+
+    Returns ``(first_minus, first_plus, high_minus, high_plus)``, each ``h * phi_x``
+    (not divided by h), with linearly extrapolated ghost cells at the box edges. No
+    blocked-cell handling: see `upwind_differences` and `near_blocked`.
+    """
+    if scheme not in HALF_WIDTH:
+        raise ValueError(f"unknown upwind scheme {scheme!r}; valid: {', '.join(HALF_WIDTH)}")
+    k = HALF_WIDTH[scheme]
+    n = phi.shape[axis]
+    xp = _pad_linear(phi, k, axis)
+    m = xp.shape[axis]
+    d = lax.slice_in_dim(xp, 1, m, axis=axis) - lax.slice_in_dim(xp, 0, m - 1, axis=axis)
+
+    def dd(offset):  # D_{i + offset} = phi_{i+offset} - phi_{i+offset-1} for every i
+        s = k - 1 + offset
+        return lax.slice_in_dim(d, s, s + n, axis=axis)
+
+    first_m, first_p = dd(0), dd(1)
+    if scheme == "first":
+        return first_m, first_p, first_m, first_p
+    if scheme == "weno3":
+        dm = _weno3(dd(-1), dd(0), dd(1))
+        dp = _weno3(dd(2), dd(1), dd(0))
+    else:
+        dm = _weno5(dd(-2), dd(-1), dd(0), dd(1), dd(2))
+        dp = _weno5(dd(3), dd(2), dd(1), dd(0), dd(-1))
+    return first_m, first_p, dm, dp
+
+
+def near_blocked(blocked: jnp.ndarray, axis: int, k: int) -> jnp.ndarray:
+    """True where a cell within ``k`` cells along ``axis`` (itself included) is blocked.
+
+    Off-grid cells count as free. An OR of shifted boolean copies, which XLA fuses into
+    its consumers (a float ``reduce_window`` is a separate, slower pass per call).
+    """
+    if k == 0:
+        return blocked
+    n = blocked.shape[axis]
+    widths = [(0, 0)] * blocked.ndim
+    widths[axis] = (k, k)
+    padded = jnp.pad(blocked, widths)
+    out = lax.slice_in_dim(padded, 0, n, axis=axis)
+    for s in range(1, 2 * k + 1):
+        out = out | lax.slice_in_dim(padded, s, s + n, axis=axis)
+    return out
+
+
 def upwind_differences(phi: jnp.ndarray, blocked: jnp.ndarray, axis: int, scheme: str):
     """Left and right one-sided differences of ``phi`` along ``axis`` (not divided by h).
 
@@ -89,34 +144,23 @@ def upwind_differences(phi: jnp.ndarray, blocked: jnp.ndarray, axis: int, scheme
         ``h * phi_x^-`` and ``h * phi_x^+``. Where a stencil would read a blocked cell
         they are the first-order ``phi_i - phi_{i-1}`` and ``phi_{i+1} - phi_i``.
     """
-    if scheme not in HALF_WIDTH:
-        raise ValueError(f"unknown upwind scheme {scheme!r}; valid: {', '.join(HALF_WIDTH)}")
-    k = HALF_WIDTH[scheme]
-    n = phi.shape[axis]
-    xp = _pad_linear(phi, k, axis)
-    m = xp.shape[axis]
-    d = lax.slice_in_dim(xp, 1, m, axis=axis) - lax.slice_in_dim(xp, 0, m - 1, axis=axis)
-
-    def dd(offset):  # D_{i + offset} = phi_{i+offset} - phi_{i+offset-1} for every i
-        s = k - 1 + offset
-        return lax.slice_in_dim(d, s, s + n, axis=axis)
-
-    first_m, first_p = dd(0), dd(1)
+    first_m, first_p, dm, dp = one_sided_differences(phi, axis, scheme)
     if scheme == "first":
         return first_m, first_p
-    if scheme == "weno3":
-        dm = _weno3(dd(-1), dd(0), dd(1))
-        dp = _weno3(dd(2), dd(1), dd(0))
-    else:
-        dm = _weno5(dd(-2), dd(-1), dd(0), dd(1), dd(2))
-        dp = _weno5(dd(3), dd(2), dd(1), dd(0), dd(-1))
     # Any blocked cell within the stencil: first order. (A ghost cell is only read by
     # a cell whose window also holds the edge cell it is extrapolated from.)
-    window = [1] * phi.ndim
-    window[axis] = 2 * k + 1
-    near = lax.reduce_window(blocked.astype(phi.dtype), jnp.array(0, phi.dtype), lax.max,
-                             tuple(window), (1,) * phi.ndim, "SAME") > 0
+    near = near_blocked(blocked, axis, HALF_WIDTH[scheme])
     return jnp.where(near, first_m, dm), jnp.where(near, first_p, dp)
+
+
+#: TVD Runge-Kutta (Shu & Osher 1988) in stage form: with ``E(phi, t) = phi + dtau
+#: L(phi, t)``, stage ``s`` is ``phi_s = a_s phi_0 + b_s E(phi_{s-1}, tau + c_s dtau)``
+#: and ``phi_order`` is the step. Rows: (a, b, c) per order; `tvd_rk_step` unrolled.
+TVD_RK = {
+    1: ((0.0,), (1.0,), (0.0,)),
+    2: ((0.0, 0.5), (1.0, 0.5), (0.0, 1.0)),
+    3: ((0.0, 0.75, 1.0 / 3.0), (1.0, 0.25, 2.0 / 3.0), (0.0, 1.0, 0.5)),
+}
 
 
 def tvd_rk_step(rate: Callable, post: Callable, phi, tau, dtau, order: int, first=None):
