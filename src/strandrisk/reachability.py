@@ -61,7 +61,7 @@ import xarray as xr
 
 from . import schemes
 from .grid import M_PER_DEG, axis_step
-from .schema import LAT, LON, TIME, check_currents, from_seconds, to_seconds
+from .schema import LAT, LON, TIME, check_currents, from_seconds, obstacles_dataset, to_seconds
 
 __all__ = [
     "SolverSettings",
@@ -320,13 +320,7 @@ def regrid_obstacles(obstacles, lat, lon) -> np.ndarray:
     lat, lon : 1-D arrays
         Regular ascending cell-centre axes of the solver grid (degrees).
     """
-    if isinstance(obstacles, xr.DataArray):
-        obstacles = obstacles.to_dataset(name="obstacle")
-    if "obstacle" not in obstacles:
-        raise ValueError("solve_mtr: obstacles has no variable 'obstacle'")
-    ob = obstacles["obstacle"]
-    if ob.dims != (LAT, LON):
-        raise ValueError(f"solve_mtr: obstacles 'obstacle' has dims {ob.dims}, need ('lat', 'lon')")
+    ob = obstacles_dataset(obstacles, "solve_mtr")["obstacle"]
 
     def overlap(src, dst):
         hs = 0.5 * axis_step(src, name="obstacle axis", source="solve_mtr: obstacles")

@@ -91,6 +91,29 @@ def check_currents(ds: xr.Dataset, source: str = "<dataset>", *, check_nan: bool
                 raise ValueError(f"{source}: variable '{name}' contains NaN")
 
 
+def obstacles_dataset(obstacles, caller: str) -> xr.Dataset:
+    """Check an obstacles argument and return it as a Dataset with a bool ``obstacle``.
+
+    Accepts a `strandrisk.bathymetry.load_obstacles` Dataset or a bare boolean
+    DataArray on ``("lat", "lon")`` regular ascending axes (any resolution).
+
+    Raises
+    ------
+    ValueError
+        One line naming ``caller``: no ``obstacle`` variable, wrong dims, irregular axes.
+    """
+    if isinstance(obstacles, xr.DataArray):
+        obstacles = obstacles.to_dataset(name="obstacle")
+    if "obstacle" not in obstacles:
+        raise ValueError(f"{caller}: obstacles has no variable 'obstacle'")
+    ob = obstacles["obstacle"]
+    if ob.dims != (LAT, LON):
+        raise ValueError(f"{caller}: obstacles 'obstacle' has dims {ob.dims}, need ('lat', 'lon')")
+    axis_step(ob[LAT].values, name=LAT, source=f"{caller}: obstacles")
+    axis_step(ob[LON].values, name=LON, source=f"{caller}: obstacles")
+    return obstacles
+
+
 class FieldArrays(NamedTuple):
     """Plain arrays of a currents Dataset for the JAX kernels.
 

@@ -95,7 +95,16 @@ from .interpolation import (
     nearest_cell_np,
     pack_corners,
 )
-from .schema import LAT, LON, OUTCOME_FLAGS, OUTCOME_MEANINGS, PARTICLE, TIME, check_currents
+from .schema import (
+    LAT,
+    LON,
+    OUTCOME_FLAGS,
+    OUTCOME_MEANINGS,
+    PARTICLE,
+    TIME,
+    check_currents,
+    obstacles_dataset,
+)
 
 __all__ = ["Controller", "Floating", "simulate", "NEAR_OBSTACLE_KM"]
 
@@ -377,15 +386,8 @@ def _obstacle_arrays(obstacles):
         vals = np.zeros((2, 2, 2), np.float32)
         vals[..., 1] = np.inf
         return vals, GridAxes(0.0, 1.0, 2, 0.0, 1.0, 2), False
-    if isinstance(obstacles, xr.DataArray):
-        obstacles = obstacles.to_dataset(name="obstacle")
-    if "obstacle" not in obstacles:
-        raise ValueError("simulate: obstacles has no variable 'obstacle'")
+    obstacles = obstacles_dataset(obstacles, "simulate")
     ob = obstacles["obstacle"]
-    if ob.dims != (LAT, LON):
-        raise ValueError(f"simulate: obstacles 'obstacle' has dims {ob.dims}, need ('lat', 'lon')")
-    _grid.axis_step(ob[LAT].values, name=LAT, source="simulate: obstacles")
-    _grid.axis_step(ob[LON].values, name=LON, source="simulate: obstacles")
     has_dist = "distance_km" in obstacles
     vals = np.empty(ob.shape + (2,), np.float32)
     vals[..., 0] = ob.values.astype(np.float32)
