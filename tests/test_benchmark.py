@@ -115,14 +115,20 @@ def test_benchmark_records_and_shared_solves(small_world, tmp_path):
     assert not df.duplicated(["mission", "controller"]).any()
     floating = df[df.controller == "Floating"]
     assert (floating.thrust_integral_m == 0).all()
-    # Daily replanning over 48 h: 2-3 solves per mission for each distinct (obstacles,
-    # disturbance); a switch variant reuses its base controller's solves (they are
-    # charged to whichever of the pair flies first: Switch-MTR-no-Obs before MTR-no-Obs).
+    # Replanning at each daily issue while a vessel is under way: 1-3 solves per mission
+    # over 48 h for each distinct (obstacles, disturbance), none once it has arrived; a
+    # switch variant reuses its base controller's solves (charged to whichever of the
+    # pair flies first: Switch-MTR-no-Obs before MTR-no-Obs).
     per = df.groupby("controller").n_solves.sum()
     assert per["Switch-MTR"] == 0 and per["MTR-no-Obs"] == 0 and per["Floating"] == 0
     n = SETTINGS.n_missions
-    assert 2 * n <= per["SmallDist-MTR"] <= 3 * n
-    assert per["MTR"] == per["SmallDist-MTR"] == per["Switch-MTR-no-Obs"]
+    for name in ("MTR", "SmallDist-MTR", "Switch-MTR-no-Obs"):
+        assert n <= per[name] <= 3 * n
+    hours = (df.end_time - missions.t_start.to_series().reindex(df.mission).values)
+    flown_days = hours.dt.total_seconds().to_numpy() / 86400.0
+    mtr = (df.controller == "MTR").to_numpy()
+    # at most one solve per issue time (00 UTC) passed while flying, plus the first
+    assert (df.n_solves.to_numpy()[mtr] <= np.ceil(flown_days[mtr]) + 1).all()
     # Planned with obstacles, on a forecast that underestimates the current, MTR
     # strands no more often than MTR-no-Obs here.
     strand = df.groupby("controller").outcome.apply(lambda s: (s == "stranded").sum())

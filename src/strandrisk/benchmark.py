@@ -78,6 +78,7 @@ def code_version() -> str:
 
 def _mission_hash(missions: xr.Dataset) -> str:
     df = missions.to_dataframe().reset_index()
+    df = df[sorted(df.columns)]  # a NetCDF round trip may reorder the variables
     return hashlib.sha256(pd.util.hash_pandas_object(df, index=False).values.tobytes()
                           ).hexdigest()[:16]
 
@@ -111,8 +112,10 @@ def fly_mission(mission: dict, settings: BenchmarkSettings, source, obstacles: x
     from .simulation import simulate
 
     box = _box(mission)
-    obs = obstacles.sel(lon=slice(box.lon_min - 1e-6, box.lon_max + 1e-6),
-                        lat=slice(box.lat_min - 1e-6, box.lat_max + 1e-6))
+    # One cell of padding: the current grids reach up to a cell beyond the box.
+    pad = 1.01 * float(abs(obstacles["lon"][1] - obstacles["lon"][0]))
+    obs = obstacles.sel(lon=slice(box.lon_min - pad, box.lon_max + pad),
+                        lat=slice(box.lat_min - pad, box.lat_max + pad))
     t0 = np.datetime64(mission["t_start"], "s")
     t_end = np.datetime64(mission["t_final"], "s")
     target = (mission["target_lon"], mission["target_lat"], mission["target_radius_deg"])
@@ -239,6 +242,13 @@ def check_missions(missions: xr.Dataset, source, obstacles: xr.Dataset) -> None:
     if on.any():
         raise ValueError(f"missions {ids[on][:10].tolist()} start on an obstacle cell "
                          f"({int(on.sum())} of {ids.size})")
+    inside = ((missions.start_lon >= missions.box_lon_min)
+              & (missions.start_lon <= missions.box_lon_max)
+              & (missions.start_lat >= missions.box_lat_min)
+              & (missions.start_lat <= missions.box_lat_max)).values
+    if not inside.all():
+        raise ValueError(f"missions {ids[~inside][:10].tolist()} start outside their box "
+                         f"({int((~inside).sum())} of {ids.size})")
     t0, t1 = getattr(source, "start", None), getattr(source, "end", None)
     if t0 is not None and t1 is not None:
         out = ((missions.t_start.values < np.datetime64(t0, "ns"))

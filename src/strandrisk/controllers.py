@@ -33,7 +33,6 @@ import xarray as xr
 from .grid import M_PER_DEG
 from .schema import LAT, LON
 
-DAY = np.timedelta64(1, "D")
 
 
 @dataclass(frozen=True)
@@ -90,9 +89,10 @@ def _bilinear_with_gradient(dm: DistanceMap, lon, lat):
     """Distance (km) and its gradient (km per metre east, north) at points; clamped."""
     dlat = dm.lat[1] - dm.lat[0]
     dlon = dm.lon[1] - dm.lon[0]
-    fy = jnp.clip((lat - dm.lat[0]) / dlat, 0.0, dm.lat.size - 1.000001)
-    fx = jnp.clip((lon - dm.lon[0]) / dlon, 0.0, dm.lon.size - 1.000001)
-    iy, ix = jnp.floor(fy).astype(jnp.int32), jnp.floor(fx).astype(jnp.int32)
+    fy = jnp.clip((lat - dm.lat[0]) / dlat, 0.0, dm.lat.size - 1.0)
+    fx = jnp.clip((lon - dm.lon[0]) / dlon, 0.0, dm.lon.size - 1.0)
+    iy = jnp.clip(jnp.floor(fy).astype(jnp.int32), 0, dm.lat.size - 2)
+    ix = jnp.clip(jnp.floor(fx).astype(jnp.int32), 0, dm.lon.size - 2)
     wy, wx = fy - iy, fx - ix
     d = dm.distance_km
     d00, d01 = d[iy, ix], d[iy, ix + 1]
@@ -202,22 +202,30 @@ class HJController:
         The box's obstacle distance map (used only with the switch).
     """
 
-    replan_interval = DAY
+    #: The simulator asks every hour; a new plan is made only when a new forecast has
+    #: been issued since the last one, so replanning follows the daily 00 UTC issues
+    #: whatever the mission's start hour (the paper replans as each forecast arrives).
+    replan_interval = np.timedelta64(1, "h")
 
     def __init__(self, spec: ControllerSpec, cache: SolveCache, distance: DistanceMap):
         self.spec, self.cache, self.distance = spec, cache, distance
         self.u_max_mps = cache.u_max_mps
         self.name = spec.name
+        self._last = None  # (issue time, t_ref, params)
 
     def plan(self, t, t_ref):
         """Solve (or reuse) HJ-MTR on the forecast issued most recently at or before ``t``."""
         from .reachability import plan_from_solution
 
-        sol = self.cache.solution(self.cache.latest_issue(t), self.spec.use_obstacles,
-                                  self.spec.disturbance_mps)
+        issued = self.cache.latest_issue(t)
+        if self._last is not None and self._last[:2] == (issued, np.datetime64(t_ref, "s")):
+            return self._last[2]
+        sol = self.cache.solution(issued, self.spec.use_obstacles, self.spec.disturbance_mps)
         switch = self.spec.switch_km if self.spec.switch_km is not None else -1.0
-        return HJParams(plan_from_solution(sol, t_ref), self.distance,
-                        jnp.float32(switch), jnp.float32(self.u_max_mps))
+        params = HJParams(plan_from_solution(sol, t_ref), self.distance,
+                          jnp.float32(switch), jnp.float32(self.u_max_mps))
+        self._last = (issued, np.datetime64(t_ref, "s"), params)
+        return params
 
     @staticmethod
     def thrust(params: HJParams, lon, lat, t_s):
@@ -229,30 +237,12 @@ class HJController:
                              lon, lat, ux, uy)
 
 
-class FloatingController:
-    """u = 0: drifts with the current (the paper's Floating baseline)."""
-
-    replan_interval = None
-    name = "Floating"
-
-    def __init__(self, u_max_mps: float = 0.1):
-        self.u_max_mps = float(u_max_mps)
-
-    def plan(self, t, t_ref):
-        """Nothing to plan."""
-        return jnp.zeros(())
-
-    @staticmethod
-    def thrust(params, lon, lat, t_s):
-        """Zero thrust."""
-        zero = jnp.zeros_like(lon)
-        return zero, zero
-
-
 def make_controller(name: str, cache: SolveCache, distance: DistanceMap):
     """Build the named controller for one mission."""
+    from .simulation import Floating
+
     spec = controller_spec(name)
     if not spec.hj:
-        return FloatingController(cache.u_max_mps)
+        return Floating(u_max_mps=cache.u_max_mps)  # the simulator's own zero controller
     return HJController(spec, cache, distance)
 

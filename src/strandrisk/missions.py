@@ -9,7 +9,8 @@ target is reachable on the *true* currents (MTR without obstacles) in 5 to 9 day
    T_max = 240 h before it;
 3. the backward reachable tube of the target on the hindcast without obstacles is
    solved over [t_f - T_max, t_f]; the start is a cell drawn uniformly from those
-   outside obstacles whose time-to-reach at t_0 = t_f - T_max lies in 5..9 days.
+   outside obstacles, inside the mission box, whose time-to-reach at
+   t_0 = t_f - T_max lies in 5..9 days.
 
 Each mission is drawn from its own PRNG stream ``SeedSequence([seed, index])``, so a
 mission set is reproducible, extendable, and can be generated in parallel. The solving
@@ -117,7 +118,7 @@ def draw_mission(index: int, settings: MissionSettings, source, obstacles: xr.Da
     for attempt in range(1, settings.max_tries + 1):
         lon = rng.uniform(inner.lon_min, inner.lon_max)
         lat = rng.uniform(inner.lat_min, inner.lat_max)
-        t_f = p0 + horizon + np.timedelta64(int(rng.integers(0, n_hours + 1)), "h")
+        t_f = p0 + horizon + np.timedelta64(int(rng.integers(0, n_hours)), "h")  # < p1
         d_deg = _obstacle_distance_deg(obstacles, lon, lat)
         if not settings.obstacle_min_deg <= d_deg <= settings.obstacle_max_deg:
             continue
@@ -130,7 +131,7 @@ def draw_mission(index: int, settings: MissionSettings, source, obstacles: xr.Da
         ttr0 = brt["ttr_h"].sel(time=t_0, method="nearest")
         obs = obstacles["obstacle"].sel(lon=ttr0["lon"], lat=ttr0["lat"], method="nearest")
         ok = ((ttr0 >= settings.ttr_min_h) & (ttr0 <= settings.ttr_max_h)
-              & ~obs.values & xr.DataArray(r.contains(*np.meshgrid(ttr0.lon, ttr0.lat)),
+              & ~obs.values & xr.DataArray(box.contains(*np.meshgrid(ttr0.lon, ttr0.lat)),
                                            dims=ttr0.dims))
         iy, ix = np.nonzero(ok.values)
         if iy.size == 0:

@@ -674,6 +674,8 @@ def simulate(currents, lon0, lat0, t0, *, duration, dt=DEFAULT_DT,
                 if sel.size == 0:
                     continue
             else:
+                if (state["outcome"] != _RUNNING).all():
+                    break  # every vessel has stopped: no more plans or steps
                 sel = np.arange(n)
             if ctrl.replan_interval is not None or params is None:
                 params = ctrl.plan(t_w, t_ref)
