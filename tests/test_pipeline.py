@@ -108,3 +108,25 @@ def test_unparseable_parameter_line_refused(project):
     with pytest.raises(ValueError, match="03_third.ipynb: papermill cannot parse.* k "):
         pipeline.run_pipeline("smoke", figures_dir=project / "f",
                               notebooks_dir=project / "notebooks", progress=False)
+
+
+def test_cli_benchmark_refuses_a_store_of_another_preset(tmp_path, capsys):
+    import numpy as np
+
+    from strandrisk import benchmark, cli
+    from strandrisk.missions import MissionSettings, missions_dataset
+
+    row = {"mission": 0, "target_lon": -140.0, "target_lat": 30.0, "target_radius_deg": 0.1,
+           "t_start": np.datetime64("2022-03-01T00"), "t_final": np.datetime64("2022-03-03T00"),
+           "start_lon": -140.5, "start_lat": 30.0, "ttr_true_h": 20.0,
+           "target_obstacle_distance_deg": 2.0, "box_lon_min": -141.0, "box_lon_max": -139.0,
+           "box_lat_min": 29.0, "box_lat_max": 31.0, "draws": 1}
+    missions = missions_dataset([row], MissionSettings(n_missions=1))
+    store = tmp_path / "store"
+    benchmark.ResultsStore(store, preset="other", settings=benchmark.BenchmarkSettings(),
+                           missions=missions)
+    rc = cli.main(["benchmark", "--preset", "smoke", "--results", str(store),
+                   "--scheduler", "serial"])
+    err = capsys.readouterr().err
+    assert rc == 1 and err.count("\n") == 1
+    assert err.startswith("strandrisk benchmark: ") and "different preset" in err

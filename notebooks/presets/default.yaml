@@ -39,3 +39,6 @@ field_step_h: 3.0           # hindcast sampling step fed to the simulator [h]
 traj_step_h: 12.0            # saved trajectory step [h]
 rate_bin_deg: 2.5           # bin of the stranding-rate map [deg]
 n_examples: 12             # stranded trajectories shown
+# real archives for notebooks 04-05 and `strandrisk benchmark` ("" = synthetic ocean)
+hindcast_paths: ""          # glob of hindcast files (truth), e.g. Copernicus
+forecast_dir: ""            # folder of one-file-per-run forecasts, e.g. HYCOM FMRC

@@ -39,7 +39,11 @@ def _split_data_build(argv):
 def _benchmark(args) -> int:
     from .benchmark import main as benchmark_main
 
-    return int(benchmark_main(args) or 0)
+    try:
+        return int(benchmark_main(args) or 0)
+    except ValueError as err:  # bad input: one line, no traceback
+        print(f"strandrisk benchmark: {err}", file=sys.stderr)
+        return 1
 
 
 def _env(args) -> int:
@@ -71,7 +75,8 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--preset", default="default", help="smoke, default, paper or a YAML path")
     m.add_argument("--results", required=True, help="results store (a folder); resumes")
     m.add_argument("--scheduler", default=None,
-                   help="Dask scheduler address; default: a LocalCluster on 127.0.0.1")
+                   help="Dask scheduler address; default: a LocalCluster on 127.0.0.1; "
+                        "'serial' runs in this process")
     m.add_argument("--workers", type=int, default=None, help="LocalCluster workers")
     m.add_argument("--controllers", nargs="*", default=None, help="subset of controllers")
     m.set_defaults(func=_benchmark)

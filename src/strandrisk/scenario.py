@@ -78,6 +78,9 @@ def from_preset(preset: str) -> Scenario:
     values = load_preset(preset)
     known = {f for f in Scenario.__dataclass_fields__ if f != "name"}
     kwargs = {k: v for k, v in values.items() if k in known}
+    for key in ("hindcast_paths", "forecast_dir"):  # "" in a preset means: not given
+        if key in kwargs and not kwargs[key]:
+            kwargs[key] = None
     if "controllers" in kwargs:
         kwargs["controllers"] = tuple(kwargs["controllers"])
     return replace(Scenario(name=Path(preset).stem), **kwargs)
