@@ -188,6 +188,10 @@ def test_killed_run_resumes_without_loss_or_duplicates(small_world, tmp_path):
                              settings=BENCH, progress=False)
     assert len(resumed) == len(fresh) == SETTINGS.n_missions * len(ctl.CONTROLLERS)
     assert resumed[DETERMINISTIC].equals(fresh[DETERMINISTIC])
+    # The record files themselves are bit-identical (timings live apart).
+    for p in sorted((tmp_path / "fresh" / "records").glob("m*.json")):
+        assert (store / "records" / p.name).read_bytes() == p.read_bytes()
+    assert resumed[["planning_s", "simulate_s"]].notna().all().all()
     meta = json.loads((store / "store.json").read_text())
     assert meta["preset"] == "kill" and meta["code_version"] == bm.code_version()
 

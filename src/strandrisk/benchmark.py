@@ -11,7 +11,9 @@ controller). Records go to a results store, a folder:
     the mission set the records refer to.
 ``records/m00012.json``
     the records of mission 12, written atomically (temporary file + rename) when the
-    mission is done. A kill loses at most the missions in flight, which a rerun
+    mission is done; bit-identical between a resumed and an uninterrupted run.
+``timings/m00012.json``
+    its wall-clock planning and simulation seconds (written just before). A kill loses at most the missions in flight, which a rerun
     recomputes; nothing is duplicated or half-written.
 
 The simulation domain of a mission is its fixed-size box (``missions.mission_box``),
@@ -46,6 +48,8 @@ from .missions import MISSION
 from .schema import OUTCOME_FLAGS
 
 FLAG_NAMES = {v: k for k, v in OUTCOME_FLAGS.items()}
+#: Wall-clock columns, kept apart from the seed-determined records.
+TIMING_COLUMNS = ("planning_s", "simulate_s")
 RECORD_COLUMNS = (
     MISSION, "controller", "outcome", "end_time", "end_lon", "end_lat",
     "min_distance_km", "time_near_obstacle_h", "thrust_integral_m",
@@ -192,9 +196,19 @@ class ResultsStore:
         return {int(p.stem[1:]) for p in self.records_dir.glob("m*.json")}
 
     def write(self, mission: int, records: list[dict]) -> None:
-        """Store one mission's records atomically."""
+        """Store one mission's records atomically.
+
+        Wall-clock timings go to ``timings/`` first, so that ``records/`` holds only
+        what the seed determines and is bit-identical between a resumed and an
+        uninterrupted run; a mission counts as done once its record file exists.
+        """
+        timings = [{k: r[k] for k in (MISSION, "controller", *TIMING_COLUMNS)} for r in records]
+        det = [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in records]
+        (self.path / "timings").mkdir(exist_ok=True)
+        _atomic_write(self.path / "timings" / f"m{mission:05d}.json",
+                      json.dumps(timings, indent=0).encode())
         _atomic_write(self.records_dir / f"m{mission:05d}.json",
-                      json.dumps(records, indent=0).encode())
+                      json.dumps(det, indent=0).encode())
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
@@ -218,7 +232,14 @@ def load_results(path) -> pd.DataFrame:
         raise ValueError(f"{path}: not a results store (no store.json)")
     rows = []
     for p in sorted((path / "records").glob("m*.json")):
-        rows.extend(json.loads(p.read_text()))
+        recs = json.loads(p.read_text())
+        t = path / "timings" / p.name
+        times = {(r[MISSION], r["controller"]): r for r in json.loads(t.read_text())} \
+            if t.is_file() else {}
+        for r in recs:
+            timing = times.get((r[MISSION], r["controller"]), {})
+            r.update({k: timing.get(k, r.get(k, np.nan)) for k in TIMING_COLUMNS})
+        rows.extend(recs)
     df = pd.DataFrame(rows, columns=list(RECORD_COLUMNS))
     df["end_time"] = pd.to_datetime(df["end_time"])
     order = {n: i for i, n in enumerate(CONTROLLERS)}
