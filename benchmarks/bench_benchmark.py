@@ -23,6 +23,7 @@ import numpy as np
 
 from strandrisk import benchmark as bm
 from strandrisk import missions as ms
+from strandrisk.cluster import local_client
 from strandrisk.scenario import Scenario
 
 PAPER_MISSIONS = 1146
@@ -64,7 +65,7 @@ def main(argv=None):
 
     walls = {}
     for n_workers in (1, 2):
-        client = bm.local_client(n_workers)
+        client = local_client(n_workers)
         try:
             # Warm every worker (compile) on one mission, then time all of them.
             client.run(lambda: None)

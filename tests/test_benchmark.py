@@ -208,3 +208,27 @@ def test_bad_missions_refused_before_running(small_world, tmp_path):
     with pytest.raises(ValueError, match=r"missions \[0\] run outside the current source"):
         bm.run_benchmark(late, source, obstacles, tmp_path / "b", progress=False)
     assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+
+
+def test_mission_settings_round_trip_through_attrs(small_world):
+    _, _, missions = small_world
+    assert MissionSettings.from_attrs(missions.attrs) == SETTINGS
+
+
+def test_missions_and_records_equal_on_a_local_dask_cluster(small_world, tmp_path):
+    from strandrisk.cluster import local_client
+
+    source, obstacles, missions = small_world
+    one = bm.BenchmarkSettings(controllers=("MTR", "Floating"), forecast_hours=48.0)
+    client = local_client(1)
+    try:
+        on_dask = generate_missions(SETTINGS, source, obstacles, client=client,
+                                    progress=False)
+        df_dask = bm.run_benchmark(missions, source, obstacles, tmp_path / "d", settings=one,
+                                   client=client, progress=False)
+    finally:
+        client.close()
+    xr.testing.assert_identical(on_dask, missions)
+    df = bm.run_benchmark(missions, source, obstacles, tmp_path / "s", settings=one,
+                          progress=False)
+    assert df_dask[DETERMINISTIC].equals(df[DETERMINISTIC])

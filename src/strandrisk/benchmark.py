@@ -13,8 +13,10 @@ controller). Records go to a results store, a folder:
     the records of mission 12, written atomically (temporary file + rename) when the
     mission is done; bit-identical between a resumed and an uninterrupted run.
 ``timings/m00012.json``
-    its wall-clock planning and simulation seconds (written just before). A kill loses at most the missions in flight, which a rerun
-    recomputes; nothing is duplicated or half-written.
+    its wall-clock planning and simulation seconds (written just before).
+
+A kill loses at most the missions in flight, which a rerun recomputes; nothing is
+duplicated or half-written.
 
 The simulation domain of a mission is its fixed-size box (``missions.mission_box``),
 inside the paper's region: a vessel that leaves the box is counted as having left the
@@ -35,6 +37,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
+from .cluster import dask_client, map_unordered
 from .controllers import (
     CONTROLLERS,
     DistanceMap,
@@ -311,25 +314,6 @@ def example_mission(results: pd.DataFrame, missions: xr.Dataset) -> dict:
     return rows[int(missions[MISSION][closest])]
 
 
-def dask_client(scheduler: str | None = None, n_workers: int = 0):
-    """A Dask client for ``scheduler``, or a LocalCluster of ``n_workers``; None for 0."""
-    if scheduler:
-        from dask.distributed import Client
-
-        return Client(scheduler)
-    return local_client(n_workers) if n_workers else None
-
-
-def local_client(n_workers: int | None = None):
-    """A Dask `LocalCluster` client bound to 127.0.0.1 (dashboard too)."""
-    from dask.distributed import Client, LocalCluster
-
-    n = n_workers or max(1, (os.cpu_count() or 1))
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           host="127.0.0.1", dashboard_address="127.0.0.1:0")
-    return Client(cluster)
-
-
 def run_benchmark(missions: xr.Dataset, source, obstacles: xr.Dataset, results, *,
                   preset: str = "custom", settings: BenchmarkSettings = BenchmarkSettings(),
                   client=None, progress: bool = True) -> pd.DataFrame:
@@ -362,21 +346,10 @@ def run_benchmark(missions: xr.Dataset, source, obstacles: xr.Dataset, results, 
     todo = [m for m in rows if int(m[MISSION]) not in done]
     bar = tqdm(total=len(rows), initial=len(rows) - len(todo), desc="benchmark",
                unit="mission", disable=not progress)
-    if client is None:
-        for m in todo:
-            store.write(int(m[MISSION]), run_mission(m, settings, source, obstacles))
-            bar.update()
-    else:
-        from dask.distributed import as_completed
-
-        # Scatter the big shared inputs once instead of pickling them into every task.
-        obs = client.scatter(obstacles, broadcast=True)
-        src = client.scatter(source, broadcast=True)
-        futures = {client.submit(run_mission, m, settings, src, obs, pure=False):
-                   int(m[MISSION]) for m in todo}
-        for fut in as_completed(futures):
-            store.write(futures[fut], fut.result())
-            bar.update()
+    for m, records in map_unordered(run_mission, todo, (settings, source, obstacles),
+                                    client=client):
+        store.write(int(m[MISSION]), records)
+        bar.update()
     bar.close()
     return load_results(results)
 

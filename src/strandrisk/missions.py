@@ -175,20 +175,12 @@ def generate_missions(settings: MissionSettings, source, obstacles: xr.Dataset, 
     """
     from tqdm.auto import tqdm
 
-    indices = range(settings.n_missions)
-    if client is None:
-        rows = [draw_mission(i, settings, source, obstacles)
-                for i in tqdm(indices, desc="missions", disable=not progress)]
-    else:
-        from dask.distributed import as_completed
+    from .cluster import map_unordered
 
-        # Scatter the big shared inputs once instead of pickling them into every task.
-        obs = client.scatter(obstacles, broadcast=True)
-        src = client.scatter(source, broadcast=True)
-        futures = [client.submit(draw_mission, i, settings, src, obs, pure=False)
-                   for i in indices]
-        rows = [f.result() for f in tqdm(as_completed(futures), total=len(futures),
-                                         desc="missions", disable=not progress)]
+    tasks = map_unordered(draw_mission, range(settings.n_missions),
+                          (settings, source, obstacles), client=client)
+    rows = [row for _, row in tqdm(tasks, total=settings.n_missions, desc="missions",
+                                   disable=not progress)]
     return missions_dataset(rows, settings)
 
 

@@ -1,0 +1,47 @@
+"""Dask set-up and the one task loop that missions and the benchmark share.
+
+Every service binds to 127.0.0.1 (scheduler, workers, dashboard) unless the user gives
+a scheduler address of their own.
+"""
+
+from __future__ import annotations
+
+import os
+
+
+def local_client(n_workers: int | None = None):
+    """A Dask `LocalCluster` client bound to 127.0.0.1 (dashboard too)."""
+    from dask.distributed import Client, LocalCluster
+
+    n = n_workers or max(1, (os.cpu_count() or 1))
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                           host="127.0.0.1", dashboard_address="127.0.0.1:0")
+    return Client(cluster)
+
+
+def dask_client(scheduler: str | None = None, n_workers: int = 0):
+    """A Dask client for ``scheduler``, or a LocalCluster of ``n_workers``; None for 0."""
+    if scheduler:
+        from dask.distributed import Client
+
+        return Client(scheduler)
+    return local_client(n_workers) if n_workers else None
+
+
+def map_unordered(fn, items, shared: tuple = (), *, client=None):
+    """Yield ``(item, fn(item, *shared))`` as each finishes.
+
+    In this process, in order, when ``client`` is None; else one Dask task per item,
+    with the (large) ``shared`` arguments scattered to every worker once instead of
+    pickled into every task.
+    """
+    if client is None:
+        for item in items:
+            yield item, fn(item, *shared)
+        return
+    from dask.distributed import as_completed
+
+    scattered = tuple(client.scatter(s, broadcast=True) for s in shared)
+    futures = {client.submit(fn, item, *scattered, pure=False): item for item in items}
+    for fut in as_completed(futures):
+        yield futures[fut], fut.result()
