@@ -255,7 +255,7 @@ def run_pipeline(preset: str = "default", *, figures_dir: Path = FIGURES_DIR,
     records = json.loads(manifest_json.read_text()) if manifest_json.is_file() else {}
     commit = git_commit()
     kernel = kernel_name or _kernel_name()
-    env_backend = os.environ.setdefault("MPLBACKEND", "Agg")
+    os.environ.setdefault("MPLBACKEND", "Agg")  # kernels inherit it: headless figures
     bar = tqdm(runs, desc=f"reproduce [{name}]", unit="notebook", disable=not progress)
     for run in bar:
         bar.set_postfix_str(run.notebook.name)
@@ -280,5 +280,4 @@ def run_pipeline(preset: str = "default", *, figures_dir: Path = FIGURES_DIR,
                                 "seconds": round(seconds, 1), "commit": commit,
                                 "made_at": made_at}
         write_manifest(figures_dir, records)
-    del env_backend
     return figures_dir / "MANIFEST.md"

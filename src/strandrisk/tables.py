@@ -41,19 +41,11 @@ def write_table_one(table: pd.DataFrame, stem, *, baseline: str = "MTR-no-Obs",
     shown = _display(table, baseline)
     note = ("Stars: one-sided pooled z test of the stranding rate against "
             f"{baseline}; * p<0.05, ** p<0.01, *** p<0.001.")
-    md = shown.to_markdown() if _has_tabulate() else _markdown(shown)
+    md = _markdown(shown)  # pandas' to_markdown needs tabulate, which is not pinned
     paths[1].write_text((f"{caption}\n\n" if caption else "") + md + f"\n\n{note}\n")
     tex = shown.to_latex(escape=True, caption=caption or None, label="tab:table1")
     paths[2].write_text(tex + f"% {note}\n")
     return paths
-
-
-def _has_tabulate() -> bool:
-    try:
-        import tabulate  # noqa: F401
-    except ImportError:
-        return False
-    return True
 
 
 def _markdown(df: pd.DataFrame) -> str:
