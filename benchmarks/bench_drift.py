@@ -11,12 +11,18 @@ package with grid.M_PER_DEG (mean Earth radius, 111,195 m per degree). The compa
 is like-for-like: strandrisk runs here with ``m_per_deg=1852 * 60``; the package
 default stays the mean radius, the one its haversine distances use.
 
+strandrisk is timed with both engines: the Numba floater loop (`strandrisk.drift`,
+the default for free floaters) on one thread -- like for like with OceanParcels' one
+-- and on two, and the JAX loop (which also carries controllers) in float64 and
+float32. The headline ratio is Parcels / Numba on one thread.
+
 The field is synthetic (a smooth random non-divergent eddy field plus a large-scale
 gyre, speeds up to about 1 m/s), or the project's SyntheticOcean truth sampled daily
 with ``--ocean synthetic``.
 
     .venv/bin/python benchmarks/bench_drift.py            # full size
     .venv/bin/python benchmarks/bench_drift.py --small    # 1,000 floaters, 10 days
+    .venv/bin/python benchmarks/bench_drift.py --skip-jax # the numba engine only
 """
 
 import argparse
@@ -88,9 +94,10 @@ def main(argv=None) -> None:
     ap.add_argument("--n", type=int, default=None, help="number of floaters")
     ap.add_argument("--days", type=int, default=None, help="run length in days")
     ap.add_argument("--ocean", choices=("random", "synthetic"), default="random")
-    ap.add_argument("--precision", choices=("float64", "float32"), default="float64")
     ap.add_argument("--threads", type=int, choices=(1, 2), default=1,
-                    help="simulate's threads (2: two halves of the floaters on two threads)")
+                    help="threads of the jax engine runs (2: two halves on two threads)")
+    ap.add_argument("--skip-jax", action="store_true",
+                    help="only the numba engine (the default for free floaters)")
     ap.add_argument("--no-parcels", action="store_true", help="strandrisk only")
     ap.add_argument("--seed", type=int, default=0)
     a = ap.parse_args(argv)
@@ -123,27 +130,49 @@ def main(argv=None) -> None:
         print(f"setup {time.perf_counter() - t_setup:.1f} s")
 
         # strandrisk: read the same file lazily, window by window.
-        def run_strandrisk(precision, nudge_deg=0.0):
+        def run_strandrisk(engine, precision="float64", threads=1, nudge_deg=0.0):
             with xr.open_dataset(field_nc) as f:
                 t0 = time.perf_counter()
                 r = simulate(f, lon0 + nudge_deg, lat0, f["time"].values[0],
                              duration=np.timedelta64(days, "D"),
                              dt=np.timedelta64(int(dt_s), "s"), obstacles=obst,
                              m_per_deg=M_PER_DEG_PARCELS, precision=precision,
-                             threads=a.threads, progress=False)
+                             threads=threads, engine=engine, progress=False)
                 return r, time.perf_counter() - t0
 
-        r, wall_sr = run_strandrisk(a.precision)
-        _, wall_sr_warm = run_strandrisk(a.precision)
-        other = "float32" if a.precision == "float64" else "float64"
-        r_other, wall_other = run_strandrisk(other)
+        # name -> (result, wall s of the first call, wall s of the second call or None)
+        runs = {}
+        r, first = run_strandrisk("numba")
+        runs["numba float64, 1 thread"] = (r, first, run_strandrisk("numba")[1])
+        r, first = run_strandrisk("numba", threads=2)
+        runs["numba float64, 2 threads"] = (r, first, None)
+        if not a.skip_jax:
+            for prec in ("float64", "float32"):
+                r, first = run_strandrisk("jax", prec, threads=a.threads)
+                runs[f"jax {prec}, {a.threads} thread(s)"] = (r, first, None)
+        r = runs["numba float64, 1 thread"][0]
         counts = {k: int((r.outcome.values == v).sum()) for k, v in OUTCOME_FLAGS.items()}
-        print(f"strandrisk ({a.precision}): {wall_sr:.2f} s (first call, with JIT compile), "
-              f"{wall_sr_warm:.2f} s (second call); outcomes {counts}")
-        print(f"strandrisk ({other}): {wall_other:.2f} s (first call, with JIT compile)")
+        print(f"outcomes (numba float64): {counts}")
+        for name, (_, first, second) in runs.items():
+            warm = f", {second:.2f} s (second call)" if second is not None else ""
+            print(f"strandrisk {name}: {first:.2f} s (first call, with compile or cache "
+                  f"load){warm}")
+        if "jax float64, 1 thread(s)" in runs:
+            rj = runs["jax float64, 1 thread(s)"][0]
+            both = (r.outcome.values == 0) & (rj.outcome.values == 0)
+            d = np.hypot(r.end_lon.values - rj.end_lon.values,
+                         r.end_lat.values - rj.end_lat.values)[both]
+            disp = grid.haversine_km(lon0, lat0, r.end_lon.values, r.end_lat.values)[both]
+            rel = grid.haversine_km(r.end_lon.values, r.end_lat.values, rj.end_lon.values,
+                                    rj.end_lat.values)[both] / np.maximum(disp, 1e-9)
+            print(f"numba vs jax engine (float64, rounding differences only): same outcome "
+                  f"for {int((r.outcome.values == rj.outcome.values).sum())} of {n}; final "
+                  f"positions of {int(both.sum())} that ran to the end differ by max "
+                  f"{d.max():.2e} deg, median {np.median(d):.2e} deg; "
+                  f"{int((rel > 0.005).sum())} over 0.5 % of the displacement")
         # Control: the same run from starts 1e-7 degree (1 cm) further east. Where the
         # flow is chaotic such a difference grows like any rounding difference does.
-        r_nudge, _ = run_strandrisk(a.precision, 1e-7)
+        r_nudge, _ = run_strandrisk("numba", nudge_deg=1e-7)
         ok = ((r.outcome.values == 0) & (r_nudge.outcome.values == 0))
         disp = grid.haversine_km(lon0, lat0, r.end_lon.values, r.end_lat.values)
         ok &= disp > 1.0
@@ -165,11 +194,12 @@ def main(argv=None) -> None:
         p = np.load(out)
         wall_p = float(p["wall_s"])
         print(f"parcels:    {wall_p:.2f} s (execute, JIT), {wall_proc:.2f} s (whole process)")
-        print(f"ratio parcels / strandrisk ({a.precision}): {wall_p / wall_sr:.2f}x (first "
-              f"call), {wall_p / wall_sr_warm:.2f}x (second call); ({other}, first call): "
-              f"{wall_p / wall_other:.2f}x")
+        for name, (_, first, second) in runs.items():
+            warm = (f", {wall_p / second:.2f}x (second call)" if second is not None else "")
+            print(f"ratio parcels / strandrisk {name}: {wall_p / first:.2f}x (first call)"
+                  f"{warm}")
 
-        for name, res in ((a.precision, r), (other, r_other)):
+        for name, (res, _, _) in runs.items():
             both = (res.outcome.values == OUTCOME_FLAGS["timeout"]) & p["alive"]
             same = int(((res.outcome.values != OUTCOME_FLAGS["timeout"])
                         == ~p["alive"]).sum())

@@ -54,12 +54,14 @@ FLOWS = {
 }
 
 
+@pytest.mark.parametrize("engine", ["numba", "jax"])
 @pytest.mark.parametrize("method", ["euler", "rk4"])
 @pytest.mark.parametrize("flow", list(FLOWS))
-def test_closed_forms(flow, method):
+def test_closed_forms(flow, method, engine):
     make, days = FLOWS[flow]
     ds = make()
-    r = simulate(ds, LON0, LAT0, T0, duration=days * DAY, method=method, progress=False)
+    r = simulate(ds, LON0, LAT0, T0, duration=days * DAY, method=method, engine=engine,
+                 progress=False)
     assert (r.outcome.values == OUTCOME_FLAGS["timeout"]).all()
     e = err_m(ds, r, days * 86400.0)
     assert e.max() < TOLERANCE_M[flow][method]
@@ -424,7 +426,7 @@ def test_compacted_two_thread_floater_batches_equal_the_plain_loop():
     t0 = T0 + rng.integers(0, 300, n) * np.timedelta64(600, "s")
     kw = dict(duration=DAY, region=(-1.95, 1.95, -0.95, 0.95), window=np.timedelta64(12, "h"),
               progress=False)
-    a = simulate(ds, lon0, lat0, t0, threads=2, **kw)
+    a = simulate(ds, lon0, lat0, t0, threads=2, engine="jax", **kw)
     b = simulate(ds, lon0, lat0, t0, controller=ConstantHeading(0.1, 0.0, 0.0), **kw)
     assert (a.outcome.values == OUTCOME_FLAGS["left_region"]).sum() > 10
     for name in ("outcome", "end_time", "end_lon", "end_lat", "path_length_km"):
@@ -456,3 +458,64 @@ def test_source_sampled_every_few_hours_from_its_first_time():
     direct = simulate(truth, [0.0], [0.0], t0, **kw)
     assert float(streamed.end_lon[0]) == pytest.approx(float(direct.end_lon[0]), abs=1e-9)
     assert float(streamed.end_lat[0]) == pytest.approx(float(direct.end_lat[0]), abs=1e-9)
+
+
+def test_numba_engine_equals_the_jax_engine_on_every_output():
+    # Free floaters through strandrisk.drift against the JAX loop: per-particle starts,
+    # an island with a distance map, a target per particle, leaving the region, saved
+    # trajectories, windows, two threads. Same events at the same steps; positions to
+    # rounding (fast-math reorders it), after days in a time-varying gyre.
+    ds = an.double_gyre(epsilon=0.25, resolution_deg=0.05,
+                        times=(T0, T0 + 4 * DAY, np.timedelta64(6, "h")))
+    lon, lat = ds.lon.values, ds.lat.values
+    lo, la = np.meshgrid(lon, lat)
+    island = np.hypot(lo - 0.6, la + 0.2) < 0.25
+    dist_km = np.maximum(np.hypot(lo - 0.6, la + 0.2) - 0.25, 0.0) * grid.M_PER_DEG / 1e3
+    obs = obstacles_ds(island, lon, lat, dist_km)
+    rng = np.random.default_rng(11)
+    n = 3000
+    lon0, lat0 = rng.uniform(-1.9, 1.9, n), rng.uniform(-0.9, 0.9, n)
+    keep = np.hypot(lon0 - 0.6, lat0 + 0.2) > 0.3
+    lon0, lat0 = lon0[keep], lat0[keep]
+    n = lon0.size
+    t0 = T0 + rng.integers(0, 150, n) * np.timedelta64(600, "s")
+    target = (np.full(n, -1.0), np.full(n, 0.5), np.full(n, 0.15))
+    kw = dict(duration=2 * DAY, obstacles=obs, target=target, save_every=9,
+              region=(-1.95, 1.95, -0.95, 0.95), window=np.timedelta64(12, "h"),
+              progress=False)
+    a = simulate(ds, lon0, lat0, t0, engine="numba", threads=2, **kw)
+    b = simulate(ds, lon0, lat0, t0, engine="jax", **kw)
+    counts = {k: int((a.outcome.values == v).sum()) for k, v in OUTCOME_FLAGS.items()}
+    assert min(counts.values()) > 20, counts  # every outcome is exercised
+    for name in ("outcome", "end_time", "start_time"):
+        np.testing.assert_array_equal(a[name].values, b[name].values)
+    for name in ("end_lon", "end_lat", "traj_lon", "traj_lat"):
+        np.testing.assert_allclose(a[name].values, b[name].values, rtol=0, atol=1e-8)
+    for name in ("path_length_km", "min_distance_km", "time_near_obstacle_h"):
+        np.testing.assert_allclose(a[name].values, b[name].values, rtol=1e-7, atol=1e-9)
+    assert np.isnan(a.traj_lon.values).any() == np.isnan(b.traj_lon.values).any()
+
+
+def test_engine_choice_is_checked():
+    ds = an.uniform_current(0.1, 0.0, times=daily(2))
+    with pytest.raises(ValueError, match="engine must be one of"):
+        simulate(ds, LON0, LAT0, T0, duration=DAY, engine="fortran", progress=False)
+    with pytest.raises(ValueError, match="free floaters in float64 only"):
+        simulate(ds, LON0, LAT0, T0, duration=DAY, engine="numba",
+                 controller=ConstantHeading(0.1, 0.0, 0.0), progress=False)
+    with pytest.raises(ValueError, match="free floaters in float64 only"):
+        simulate(ds, LON0, LAT0, T0, duration=DAY, engine="numba", precision="float32",
+                 progress=False)
+    # auto: numba for free floaters in float64, the JAX loop otherwise; same answer
+    a = simulate(ds, LON0, LAT0, T0, duration=DAY, progress=False)
+    b = simulate(ds, LON0, LAT0, T0, duration=DAY, engine="jax", progress=False)
+    np.testing.assert_allclose(a.end_lon.values, b.end_lon.values, atol=1e-12)
+
+
+def test_compiled_packing_equals_pack_corners():
+    from strandrisk import drift
+    from strandrisk.interpolation import pack_corners
+
+    rng = np.random.default_rng(2)
+    u, v = (rng.standard_normal((3, 7, 5)).astype(np.float32) for _ in range(2))
+    np.testing.assert_array_equal(drift.pack_window(u, v), pack_corners(u, v))
