@@ -34,7 +34,6 @@ from .grid import M_PER_DEG
 from .schema import LAT, LON
 
 
-
 @dataclass(frozen=True)
 class ControllerSpec:
     """What distinguishes the paper's controllers."""
@@ -148,7 +147,8 @@ class SolveCache:
 
     def latest_issue(self, t) -> np.datetime64:
         """The newest forecast issued at or before ``t`` (the source's own rule if it
-        has one, else daily at 00 UTC)."""
+        has one, else daily at 00 UTC).
+        """
         rule = getattr(self.source, "latest_issue", None)
         return np.datetime64(rule(t) if rule is not None else latest_issue_time(t), "s")
 

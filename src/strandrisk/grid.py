@@ -67,7 +67,8 @@ def as_region(region) -> Region:
             f"region must be (lon_min, lon_max, lat_min, lat_max), got {region!r}"
         ) from err
     if not (r.lon_min < r.lon_max and r.lat_min < r.lat_max):
-        raise ValueError(f"region {tuple(r)} is empty: need lon_min < lon_max and lat_min < lat_max")
+        raise ValueError(f"region {tuple(r)} is empty: need lon_min < lon_max and "
+                         "lat_min < lat_max")
     if r.lon_min < -180 or r.lon_max > 180 or r.lat_min < -90 or r.lat_max > 90:
         raise ValueError(f"region {tuple(r)} is outside lon [-180, 180], lat [-90, 90]")
     return r

@@ -15,6 +15,9 @@ import xarray as xr
 from .grid import as_region
 from .schema import LAT, LON, TIME, check_currents
 
+_FIVE_DAYS = np.timedelta64(5, "D")
+_ONE_DAY = np.timedelta64(1, "D")
+
 
 class DatasetSource:
     """Truth and forecasts cut from canonical currents Datasets.
@@ -32,7 +35,7 @@ class DatasetSource:
     """
 
     def __init__(self, truth: xr.Dataset, forecast: xr.Dataset | None = None, *,
-                 horizon=np.timedelta64(5, "D"), issue_every=np.timedelta64(1, "D")):
+                 horizon=_FIVE_DAYS, issue_every=_ONE_DAY):
         check_currents(truth, "truth")
         if forecast is not None:
             check_currents(forecast, "forecast")

@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 def stranding_z_test(k_baseline: int, n_baseline: int, k: int, n: int) -> tuple[float, float]:
@@ -125,7 +130,7 @@ def outcome_table(results, baseline: str = "MTR-no-Obs", confidence: float = 0.9
     return pd.DataFrame(rows).set_index("controller")
 
 
-def paper_orderings(table) -> "pandas.DataFrame":
+def paper_orderings(table) -> "pd.DataFrame":
     """Which of the paper's Table I orderings hold in a measured `outcome_table`.
 
     Claims: the stranding order MTR < Switch-MTR < SmallDist-MTR < Switch-MTR-no-Obs <
@@ -137,7 +142,7 @@ def paper_orderings(table) -> "pandas.DataFrame":
 
     order = [c for c in PAPER_TABLE_ONE if c in table.index]
     rows = []
-    for a, b in zip(order, order[1:]):
+    for a, b in zip(order, order[1:], strict=False):
         rows.append({"claim": f"{a} strands less than {b}",
                      "paper": f"{PAPER_TABLE_ONE[a][0]:.2f} < {PAPER_TABLE_ONE[b][0]:.2f}",
                      "measured": f"{table.at[a, 'stranded_pct']:.2f} vs "

@@ -11,7 +11,7 @@ from ..grid import PAPER_REGION, Region
 
 #: One colour per controller, stable across figures.
 CONTROLLER_COLOURS = dict(zip(CONTROLLERS, ("tab:green", "tab:olive", "tab:cyan",
-                                            "tab:orange", "tab:red", "tab:gray")))
+                                            "tab:orange", "tab:red", "tab:gray"), strict=True))
 OUTCOME_COLOURS = {"success": "tab:green", "stranded": "tab:red", "timeout": "tab:gray",
                    "left_region": "tab:purple"}
 
@@ -48,7 +48,8 @@ def plot_missions(missions, obstacles, *, region=PAPER_REGION, ax=None, title=No
 
 def plot_mission_trajectories(flown: dict, mission: dict, obstacles, *, ax=None, title=None):
     """Trajectories of each controller on one mission (from `benchmark.fly_mission`
-    with ``save_every``), with the target disc, the start and the obstacles."""
+    with ``save_every``), with the target disc, the start and the obstacles.
+    """
     from cartopy import crs as ccrs
 
     from .maps import plot_obstacles
