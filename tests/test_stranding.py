@@ -53,3 +53,37 @@ def test_one_long_run_answers_the_shorter_duration():
 def test_paper_shares_are_the_papers():
     assert stranding.PAPER_SHARES[10] == {"stranded": 0.0167, "left_region": 0.0178}
     assert stranding.PAPER_SHARES[90] == {"stranded": 0.0504, "left_region": 0.1875}
+
+
+def test_study_on_a_real_layout_archive_and_its_period(tmp_path):
+    # A Copernicus-layout hindcast (written as CMEMS does) through FileCurrentSource,
+    # as notebook 01 runs it with ``hindcast_paths``; a study period outside the
+    # archive is refused before anything runs, naming the file and its coverage.
+    import re
+
+    import pytest
+    from tests.test_currents import write_copernicus
+
+    from strandrisk.currents import FileCurrentSource
+
+    lon = np.float32(-10.0) + np.arange(49, dtype=np.float32) / np.float32(12.0)
+    lat = np.float32(30.0) + np.arange(25, dtype=np.float32) / np.float32(12.0)
+    times = np.datetime64("2022-01-01T00", "ns") + np.arange(0, 4 * 24 + 1, 3) * np.timedelta64(
+        1, "h")
+    path = write_copernicus(tmp_path / "cmems_hindcast.nc", lon=lon, lat=lat, times=times)
+    src = FileCurrentSource(str(path))
+    lo, la = np.meshgrid(lon.astype(float), lat.astype(float))
+    obst = xr.Dataset({"obstacle": (("lat", "lon"), np.hypot(lo + 8.0, la - 31.0) < 0.3)},
+                      coords={"lat": lat.astype(float), "lon": lon.astype(float)})
+    s = stranding.StudySettings(n_floaters=60, seed=1, durations_days=(1, 2),
+                                first_start="2022-01-01T00:00", start_span_days=1,
+                                field_step_h=3.0, traj_step_h=0)
+    r = stranding.run_study(src, obst, s, progress=False)
+    assert r.sizes["particle"] == 60
+    assert np.isin(r.outcome.values, [0, 2, 3]).all()
+    moved = np.hypot(r.end_lon - r.start_lon, r.end_lat - r.start_lat)
+    assert float(moved.max()) > 0.05  # the file's currents carried them
+    late = stranding.StudySettings(n_floaters=60, seed=1, durations_days=(1, 2),
+                                   first_start="2022-01-03T00:00", start_span_days=1)
+    with pytest.raises(ValueError, match=re.escape("cmems_hindcast.nc covers 2022-01-01T00:00")):
+        stranding.run_study(src, obst, late, progress=False)

@@ -9,6 +9,7 @@ came within D of its start, else it is adrift. Shares come with 95 % Wilson inte
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,8 +35,9 @@ class StudySettings:
     """What the study runs.
 
     ``start_span_days`` of start times from ``first_start`` (the paper: 365 days of
-    2022); ``field_step_h`` samples a source's hindcast every so many hours (1 = the
-    synthetic ocean's native hourly step); ``traj_step_h`` is the spacing of the saved
+    2022); ``field_step_h`` samples a computed source's hindcast every so many hours
+    (1 = the synthetic ocean's native hourly step; file archives are read at their own
+    step); ``traj_step_h`` is the spacing of the saved
     trajectories (0 = none).
     """
 
@@ -82,6 +84,27 @@ def sample_starts(obstacles: xr.Dataset, settings: StudySettings, region=None):
     return lon, lat, t0.astype("datetime64[ns]")
 
 
+def _check_coverage(currents, s: StudySettings) -> None:
+    """Refuse, before anything runs, a study period outside a source's time coverage."""
+    if isinstance(currents, xr.Dataset):
+        t = currents["time"].values
+        first, last = (t[0], t[-1]) if t.size > 1 else (None, None)
+    else:
+        first, last = getattr(currents, "start", None), getattr(currents, "end", None)
+    if first is None or last is None:
+        return
+    need0 = np.datetime64(s.first_start, "ns")
+    need1 = need0 + np.timedelta64(int(round((s.start_span_days + max(s.durations_days))
+                                             * 86400)), "s")
+    if need0 < np.datetime64(first, "ns") or need1 > np.datetime64(last, "ns"):
+        raise ValueError(
+            f"stranding study: starts from {need0} over {s.start_span_days:g} days plus "
+            f"{max(s.durations_days)} days of drift need currents over {need0} .. {need1}, "
+            f"but {getattr(currents, 'hindcast_files', [type(currents).__name__])[0]} "
+            f"covers {np.datetime64(first, 's')} .. {np.datetime64(last, 's')}; set the "
+            "study start and span inside it")
+
+
 def run_study(currents, obstacles: xr.Dataset, settings: StudySettings | None = None,
               *, region=None, progress: bool = True) -> xr.Dataset:
     """Drift the study's floaters for its longest duration; `simulate`'s result.
@@ -93,8 +116,11 @@ def run_study(currents, obstacles: xr.Dataset, settings: StudySettings | None = 
     if region is None:
         ob = obstacles["obstacle"]
         region = (float(ob.lon[0]), float(ob.lon[-1]), float(ob.lat[0]), float(ob.lat[-1]))
+    _check_coverage(currents, s)
     lon0, lat0, t0 = sample_starts(obstacles, s, region)
-    if not isinstance(currents, xr.Dataset) and s.field_step_h != 1.0:
+    # Only a computed ocean is sampled coarser; files are read at their own time step.
+    if (not isinstance(currents, xr.Dataset) and s.field_step_h != 1.0
+            and "step" in inspect.signature(currents.hindcast).parameters):
         currents = _Resampled(currents, np.timedelta64(int(round(s.field_step_h * 3600)), "s"))
     k = int(round(s.traj_step_h * 3600 / s.dt_s)) if s.traj_step_h else None
     r = simulate(currents, lon0, lat0, t0, duration=np.timedelta64(max(s.durations_days), "D"),
