@@ -232,3 +232,18 @@ def test_missions_and_records_equal_on_a_local_dask_cluster(small_world, tmp_pat
     df = bm.run_benchmark(missions, source, obstacles, tmp_path / "s", settings=one,
                           progress=False)
     assert df_dask[DETERMINISTIC].equals(df[DETERMINISTIC])
+
+
+def test_mission_period_is_cut_to_the_source_coverage(small_world):
+    from strandrisk.missions import clip_period
+
+    source, _, _ = small_world
+    # The world's truth covers 2022-01-01 .. 2022-01-06 with 48 h forecasts.
+    assert clip_period(SETTINGS, source) == SETTINGS  # already inside: unchanged
+    wide = MissionSettings(**{**SETTINGS.__dict__, "period_start": "2021-12-01",
+                              "period_end": "2022-02-01"})
+    cut = clip_period(wide, source)
+    assert (cut.period_start, cut.period_end) == ("2022-01-01T00", "2022-01-04T00")
+    long = MissionSettings(**{**SETTINGS.__dict__, "horizon_h": 96.0})
+    with pytest.raises(ValueError, match="too short for missions of 96 h"):
+        clip_period(long, source)

@@ -164,9 +164,45 @@ def missions_dataset(rows: list[dict], settings: MissionSettings) -> xr.Dataset:
     return ds
 
 
+def clip_period(settings: MissionSettings, source) -> MissionSettings:
+    """The settings with their period cut to what ``source`` covers (if it says).
+
+    Missions need the truth over ``[t_f - T_max, t_f]`` and forecasts issued up to
+    ``t_f`` for their 5-day horizon, so final times lie in
+    ``[start + T_max, end - forecast horizon)``. A source without ``start``/``end``
+    (or covering the whole period, as the synthetic ocean does) leaves them unchanged.
+
+    Raises
+    ------
+    ValueError
+        If the source's coverage leaves no room for one mission.
+    """
+    first, last = getattr(source, "start", None), getattr(source, "end", None)
+    if first is None or last is None:
+        return settings
+    fc = np.timedelta64(getattr(source, "horizon", np.timedelta64(5, "D")), "h")
+    p0 = max(np.datetime64(settings.period_start, "h"), np.datetime64(first, "h"))
+    p1 = min(np.datetime64(settings.period_end, "h"), np.datetime64(last, "h") - fc)
+    horizon = np.timedelta64(int(round(settings.horizon_h)), "h")
+    if p1 - p0 <= horizon:
+        name = getattr(source, "hindcast_files", [type(source).__name__])[0]
+        raise ValueError(
+            f"missions: {name} covers {np.datetime64(first, 'h')} .. {np.datetime64(last, 'h')}"
+            f", too short for missions of {settings.horizon_h:g} h with {fc} forecasts in "
+            f"{settings.period_start} .. {settings.period_end}")
+    changed = {}
+    if p0 != np.datetime64(settings.period_start, "h"):
+        changed["period_start"] = str(p0)
+    if p1 != np.datetime64(settings.period_end, "h"):
+        changed["period_end"] = str(p1)
+    return dataclasses.replace(settings, **changed)
+
+
 def generate_missions(settings: MissionSettings, source, obstacles: xr.Dataset, *,
                       client=None, progress: bool = True) -> xr.Dataset:
     """Draw ``settings.n_missions`` missions, on a Dask ``client`` if given.
+
+    The period is first cut to the source's coverage (`clip_period`).
 
     Returns
     -------
@@ -177,6 +213,11 @@ def generate_missions(settings: MissionSettings, source, obstacles: xr.Dataset, 
 
     from .cluster import map_unordered
 
+    clipped = clip_period(settings, source)
+    if clipped != settings:
+        print(f"missions: period cut to the source's coverage: {clipped.period_start} .. "
+              f"{clipped.period_end}")
+    settings = clipped
     tasks = map_unordered(draw_mission, range(settings.n_missions),
                           (settings, source, obstacles), client=client)
     rows = [row for _, row in tqdm(tasks, total=settings.n_missions, desc="missions",
