@@ -39,7 +39,7 @@ import pandas as pd
 import xarray as xr
 
 from .grid import as_region, wrap_lon
-from .schema import DIMS, LAT, LON, TIME, VELOCITY_UNITS, check_currents
+from .schema import DIMS, LAT, LON, TIME, VELOCITY_UNITS, bracket, check_currents
 
 #: Velocity variable pairs by layout, in order of preference.
 LAYOUT_VARIABLES = (
@@ -325,9 +325,7 @@ def _bracket(axis, lo, hi, source, name, canonical):
     if lo < axis[0] - eps or hi > axis[-1] + eps:
         raise ValueError(f"{source}: coordinate '{name}': asked {canonical} {lo:g}..{hi:g}, "
                          f"the data cover {axis[0]:g}..{axis[-1]:g}")
-    i0 = max(int(np.searchsorted(axis, lo + eps, side="right")) - 1, 0)
-    i1 = min(int(np.searchsorted(axis, hi - eps, side="left")), axis.size - 1)
-    return slice(i0, i1 + 1)
+    return bracket(axis, lo + eps, hi - eps)
 
 
 def _fill_land(ds: xr.Dataset, source: str) -> xr.Dataset:
@@ -583,8 +581,8 @@ class FileCurrentSource:
             raise ValueError(f"{source}: coordinate 'time': {what} asked {start}..{end}, "
                              f"the data cover {t[0]}..{t[-1]}")
         # Keep the bracketing time levels so interpolation over [start, end] works.
-        i0 = max(int(np.searchsorted(t, start, side="right")) - 1, 0)
-        i1 = min(int(np.searchsorted(t, end, side="left")), t.size - 1)
+        steps = bracket(t, start, end)
+        i0, i1 = steps.start, steps.stop - 1
         space = {}
         if region is not None:
             r = as_region(region)

@@ -128,6 +128,17 @@ class FieldArrays(NamedTuple):
     t_ref: np.datetime64
 
 
+def bracket(axis, lo, hi) -> slice:
+    """The slice of the ascending ``axis`` that covers ``[lo, hi]`` with its neighbours.
+
+    The last level at or before ``lo`` to the first at or after ``hi`` (clamped to the
+    axis), so that linear interpolation anywhere in ``[lo, hi]`` has both its levels.
+    """
+    i0 = max(int(np.searchsorted(axis, lo, side="right")) - 1, 0)
+    i1 = min(int(np.searchsorted(axis, hi, side="left")), len(axis) - 1)
+    return slice(i0, max(i1, i0) + 1)
+
+
 def to_seconds(t, t_ref) -> np.ndarray:
     """Seconds from ``t_ref`` to datetime64 ``t`` (float64)."""
     dt = np.asarray(t).astype("datetime64[ns]") - np.datetime64(t_ref, "ns")

@@ -111,6 +111,7 @@ from .schema import (
     OUTCOME_MEANINGS,
     PARTICLE,
     TIME,
+    bracket,
     check_currents,
     obstacles_dataset,
 )
@@ -330,9 +331,7 @@ class _DatasetSource:
             sub = self.ds.isel({TIME: [0, 0]})
             u, v = sub["u"].values, sub["v"].values
             return np.array([start, end], dtype="datetime64[ns]"), u, v
-        k0 = int(np.searchsorted(t, start, side="right")) - 1
-        k1 = int(np.searchsorted(t, end, side="left"))
-        sub = self.ds.isel({TIME: slice(max(k0, 0), min(k1, t.size - 1) + 1)})
+        sub = self.ds.isel({TIME: bracket(t, start, end)})
         return sub[TIME].values.astype("datetime64[ns]"), sub["u"].values, sub["v"].values
 
     def coverage(self):
@@ -381,9 +380,7 @@ class _HindcastSource:
             t = ds[TIME].values.astype("datetime64[ns]")
         if ds[LON].size != self.lon.size or ds[LAT].size != self.lat.size:
             raise ValueError("simulate: the current source changed its grid between windows")
-        k0 = max(int(np.searchsorted(t, start, side="right")) - 1, 0)
-        k1 = min(int(np.searchsorted(t, end, side="left")), t.size - 1)
-        ds = ds.isel({TIME: slice(k0, k1 + 1)})
+        ds = ds.isel({TIME: bracket(t, start, end)})
         return ds[TIME].values.astype("datetime64[ns]"), ds["u"].values, ds["v"].values
 
     def coverage(self):

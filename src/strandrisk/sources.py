@@ -13,7 +13,7 @@ import numpy as np
 import xarray as xr
 
 from .grid import as_region
-from .schema import LAT, LON, TIME, check_currents
+from .schema import LAT, LON, TIME, bracket, check_currents
 
 _FIVE_DAYS = np.timedelta64(5, "D")
 _ONE_DAY = np.timedelta64(1, "D")
@@ -53,15 +53,13 @@ class DatasetSource:
         if start < t[0] or end > t[-1]:
             raise ValueError(f"{what}: asked {start}..{end}, the data cover {t[0]}..{t[-1]}")
         # Keep the bracketing time levels so interpolation over [start, end] works.
-        i0 = max(int(np.searchsorted(t, start, side="right")) - 1, 0)
-        i1 = min(int(np.searchsorted(t, end, side="left")), t.size - 1)
         lon, lat = ds[LON].values, ds[LAT].values
         eps = 1e-6
         if (r.lon_min < lon[0] - eps or r.lon_max > lon[-1] + eps
                 or r.lat_min < lat[0] - eps or r.lat_max > lat[-1] + eps):
             raise ValueError(f"{what}: box {tuple(r)} is outside the data "
                              f"({lon[0]}..{lon[-1]}, {lat[0]}..{lat[-1]})")
-        return ds.isel({TIME: slice(i0, i1 + 1)}).sel(
+        return ds.isel({TIME: bracket(t, start, end)}).sel(
             {LON: slice(r.lon_min - eps, r.lon_max + eps),
              LAT: slice(r.lat_min - eps, r.lat_max + eps)})
 
