@@ -10,7 +10,9 @@ has a weaker jet -- so a plan on one old forecast goes stale, and daily replanni
 fresh forecasts (the paper's Fig. 1) keeps the plan close to the truth.
 
 Everything is a canonical currents Dataset (`strandrisk.schema.currents_dataset`) with
-the parameters in ``attrs`` and is SYNTHETIC.
+the parameters in ``attrs`` and is SYNTHETIC. A `JetScenario` is also a current source
+for `strandrisk.controllers.SolveCache` (``forecast(issued, region)``), so notebook 03
+replans with the benchmark's own `strandrisk.controllers.HJController`.
 """
 
 from __future__ import annotations
@@ -21,8 +23,8 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
+from .bathymetry import distance_map_km
 from .grid import M_PER_DEG, region_axes
-from .policy import plan_from_solution, policy_thrust
 from .schema import OUTCOME_FLAGS, currents_dataset, to_seconds
 
 _HOUR = np.timedelta64(1, "h")
@@ -76,8 +78,11 @@ class JetScenario:
         times = self.t0 + np.arange(n) * np.timedelta64(int(self.field_step_h * 3600), "s")
         return self._jet(times, self.truth_axis_km(times), self.speed_mps, "truth")
 
-    def forecast(self, issued) -> xr.Dataset:
-        """The forecast issued at ``issued``: ``forecast_horizon_h`` long."""
+    def forecast(self, issued, region=None) -> xr.Dataset:
+        """The forecast issued at ``issued``: ``forecast_horizon_h`` long, over the whole
+        scenario (``region`` is accepted for the current-source protocol of
+        `strandrisk.controllers.SolveCache` and ignored).
+        """
         issued = np.datetime64(issued, "ns")
         n = int(round(self.forecast_horizon_h / self.field_step_h)) + 1
         times = issued + np.arange(n) * np.timedelta64(int(self.field_step_h * 3600), "s")
@@ -93,8 +98,10 @@ class JetScenario:
         eps = 1e-9
         m = ((LON >= self.obstacle_lon[0] - eps) & (LON <= self.obstacle_lon[1] + eps)
              & (LAT >= self.obstacle_lat[0] - eps) & (LAT <= self.obstacle_lat[1] + eps))
-        return xr.Dataset({"obstacle": (("lat", "lon"), m)}, coords={"lat": lat, "lon": lon},
-                          attrs={"synthetic": 1})
+        ds = xr.Dataset({"obstacle": (("lat", "lon"), m)}, coords={"lat": lat, "lon": lon},
+                        attrs={"synthetic": 1})
+        ds["distance_km"] = distance_map_km(ds["obstacle"])
+        return ds
 
 
 def sample_starts(solutions, n: int, *, seed: int, max_ttr_h: float, region=None,
@@ -135,37 +142,6 @@ def sample_starts(solutions, n: int, *, seed: int, max_ttr_h: float, region=None
         if len(lon_out) >= n:
             return np.asarray(lon_out[:n]), np.asarray(lat_out[:n])
     raise RuntimeError(f"sample_starts: found only {len(lon_out)} of {n} admissible starts")
-
-
-class ReplanningController:
-    """HJ-MTR on the latest forecast, replanned every ``replan_h`` (paper Fig. 1).
-
-    The controller protocol of `strandrisk.simulation.simulate`: ``plan`` solves MTR on
-    the forecast issued at the replan time, ``thrust`` is `policy_thrust`.
-    """
-
-    def __init__(self, scenario: JetScenario, *, u_max_mps: float = 0.1, obstacles=None,
-                 replan_h: float = 24.0, disturbance_mps: float = 0.0):
-        from .reachability import solve_mtr
-
-        self._solve = solve_mtr
-        self.scenario, self.obstacles = scenario, obstacles
-        self.u_max_mps, self.disturbance_mps = float(u_max_mps), float(disturbance_mps)
-        self.replan_interval = np.timedelta64(int(replan_h * 3600), "s")
-        self.solutions: list = []
-
-    def plan(self, t, t_ref):
-        """Solve on the forecast issued at ``t``; keep the solution in ``solutions``."""
-        fc = self.scenario.forecast(t)
-        sol = self._solve(fc, self.scenario.target, u_max_mps=self.u_max_mps,
-                          obstacles=self.obstacles, disturbance_mps=self.disturbance_mps)
-        self.solutions.append(sol)
-        return plan_from_solution(sol, t_ref)
-
-    @staticmethod
-    def thrust(plan, lon, lat, t_s):
-        """u* = -u_max grad J*/|grad J*| from the current plan."""
-        return policy_thrust(plan, lon, lat, t_s)
 
 
 def arrival_hours(result: xr.Dataset, t0) -> np.ndarray:
