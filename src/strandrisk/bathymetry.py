@@ -26,7 +26,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -34,6 +33,7 @@ import xarray as xr
 from scipy.spatial import cKDTree
 
 from . import embedded, paths
+from .files import atomic_path
 from .grid import (
     EARTH_RADIUS_M,
     PAPER_RESOLUTION_DEG,
@@ -507,17 +507,9 @@ def _read_cache(path: Path):
 
 
 def _write_cache(ds: xr.Dataset, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp_", suffix=".nc")
-    os.close(fd)
-    try:
-        enc = {v: {"zlib": True, "complevel": 1} for v in ds.data_vars}
+    enc = {v: {"zlib": True, "complevel": 1} for v in ds.data_vars}
+    with atomic_path(path) as tmp:
         ds.to_netcdf(tmp, engine="netcdf4", encoding=enc)
-        os.chmod(tmp, 0o644)  # mkstemp makes it private; the cache is shared
-        os.replace(tmp, path)  # atomic: readers never see a half-written file
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
 
 
 def load_obstacles(region=None, *, resolution_deg: float = PAPER_RESOLUTION_DEG,

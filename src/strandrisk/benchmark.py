@@ -46,6 +46,7 @@ from .controllers import (
     distance_map,
     make_controller,
 )
+from .files import write_bytes_atomic
 from .grid import Region
 from .missions import MISSION
 from .schema import OUTCOME_FLAGS
@@ -190,8 +191,8 @@ class ResultsStore:
                     f"{self.path}")
         else:
             self.records_dir.mkdir(parents=True, exist_ok=True)
-            _atomic_write(self.path / "missions.nc", missions.to_netcdf())
-            _atomic_write(meta_path, json.dumps(self.meta, indent=1).encode())
+            write_bytes_atomic(self.path / "missions.nc", missions.to_netcdf())
+            write_bytes_atomic(meta_path, json.dumps(self.meta, indent=1).encode())
         self.records_dir.mkdir(parents=True, exist_ok=True)
 
     def done(self) -> set[int]:
@@ -208,19 +209,10 @@ class ResultsStore:
         timings = [{k: r[k] for k in (MISSION, "controller", *TIMING_COLUMNS)} for r in records]
         det = [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in records]
         (self.path / "timings").mkdir(exist_ok=True)
-        _atomic_write(self.path / "timings" / f"m{mission:05d}.json",
+        write_bytes_atomic(self.path / "timings" / f"m{mission:05d}.json",
                       json.dumps(timings, indent=0).encode())
-        _atomic_write(self.records_dir / f"m{mission:05d}.json",
+        write_bytes_atomic(self.records_dir / f"m{mission:05d}.json",
                       json.dumps(det, indent=0).encode())
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
 
 
 def load_results(path) -> pd.DataFrame:

@@ -30,6 +30,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
+from .files import atomic_path
 from .grid import M_PER_DEG, PAPER_REGION, Region, as_region
 
 MISSION = "mission"
@@ -229,12 +230,10 @@ def save_missions(ds: xr.Dataset, path) -> tuple[Path, Path]:
     """Write the mission set as NetCDF and CSV (same stem); atomically."""
     path = Path(path)
     nc, csv = path.with_suffix(".nc"), path.with_suffix(".csv")
-    tmp = nc.with_suffix(".nc.tmp")
-    ds.to_netcdf(tmp)
-    tmp.replace(nc)
-    tmp = csv.with_suffix(".csv.tmp")
-    ds.to_dataframe().to_csv(tmp)
-    tmp.replace(csv)
+    with atomic_path(nc) as tmp:
+        ds.to_netcdf(tmp)
+    with atomic_path(csv) as tmp:
+        ds.to_dataframe().to_csv(tmp)
     return nc, csv
 
 
