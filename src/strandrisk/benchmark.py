@@ -28,7 +28,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,7 +36,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from .cluster import dask_client, map_unordered
+from .cluster import map_unordered
 from .controllers import (
     CONTROLLERS,
     DistanceMap,
@@ -344,31 +343,3 @@ def run_benchmark(missions: xr.Dataset, source, obstacles: xr.Dataset, results, 
         bar.update()
     bar.close()
     return load_results(results)
-
-
-def main(args) -> int:
-    """``strandrisk benchmark``: missions + closed-loop runs of a preset, resumable."""
-    from . import scenario
-
-    cfg = scenario.from_preset(args.preset)
-    results = Path(args.results)
-    source = cfg.source()
-    obstacles = cfg.obstacles()
-    settings = cfg.benchmark_settings(controllers=args.controllers)
-    missions_path = results / "missions.nc"
-    if missions_path.is_file():
-        missions = xr.load_dataset(missions_path)
-    else:
-        from .missions import generate_missions
-
-        missions = generate_missions(cfg.mission_settings(), source, obstacles)
-    client = None if args.scheduler == "serial" else dask_client(
-        args.scheduler, args.workers or os.cpu_count() or 1)
-    try:
-        df = run_benchmark(missions, source, obstacles, results, preset=cfg.name,
-                           settings=settings, client=client)
-    finally:
-        if client is not None:
-            client.close()
-    print(f"{len(df)} records in {results}")
-    return 0

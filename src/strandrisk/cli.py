@@ -37,10 +37,15 @@ def _split_data_build(argv):
 
 
 def _benchmark(args) -> int:
-    from .benchmark import main as benchmark_main
+    """``strandrisk benchmark``: missions + closed-loop runs of a preset, resumable."""
+    from .scenario import from_preset
 
     try:
-        return int(benchmark_main(args) or 0)
+        df = from_preset(args.preset).run_benchmark(
+            args.results, controllers=args.controllers, scheduler=args.scheduler,
+            workers=args.workers)
+        print(f"{len(df)} records in {args.results}")
+        return 0
     except ValueError as err:  # bad input: one line, no traceback
         print(f"strandrisk benchmark: {err}", file=sys.stderr)
         return 1

@@ -66,6 +66,41 @@ class Scenario:
         """Benchmark settings, optionally for a subset of controllers."""
         return BenchmarkSettings(controllers=tuple(controllers or self.controllers))
 
+    def run_benchmark(self, results, *, controllers=None, scheduler: str | None = None,
+                      workers: int | None = None):
+        """Missions and closed-loop runs of this scenario into the store ``results``.
+
+        ``strandrisk benchmark`` and notebooks 04-05 do the same. Resumable: missions are
+        drawn once (``results/missions.nc``), finished runs are skipped. ``scheduler``:
+        "serial", a scheduler address, or None for a LocalCluster of ``workers``.
+        Returns `strandrisk.benchmark.load_results` of the store.
+        """
+        import os
+        from pathlib import Path
+
+        import xarray as xr
+
+        from .benchmark import run_benchmark
+        from .cluster import dask_client
+
+        results = Path(results)
+        source, obstacles = self.source(), self.obstacles()
+        missions_path = results / "missions.nc"
+        if missions_path.is_file():
+            missions = xr.load_dataset(missions_path)
+        else:
+            from .missions import generate_missions
+
+            missions = generate_missions(self.mission_settings(), source, obstacles)
+        client = None if scheduler == "serial" else dask_client(
+            scheduler, workers or os.cpu_count() or 1)
+        try:
+            return run_benchmark(missions, source, obstacles, results, preset=self.name,
+                                 settings=self.benchmark_settings(controllers), client=client)
+        finally:
+            if client is not None:
+                client.close()
+
 
 def from_preset(preset: str) -> Scenario:
     """The `Scenario` of a preset (name or YAML path); keys it does not know are ignored
