@@ -11,13 +11,20 @@ Two problems of the issue's size (200 x 200 grid, 5-day horizon, hourly saved va
   error against it (cells with 0 < closed form < 100 h; the front near 120 h is
   smeared by both schemes alike).
 
-strandrisk runs in this process; hj_reachability (accuracy "high": WENO3, TVD-RK3,
-global Lax-Friedrichs) runs as a subprocess in its own venv on problem files written
-to /tmp (``benchmarks/peers/hj_peer.py``, the same MTR formulation). "cold" includes
-compilation; "warm" is the best of three further solves -- for strandrisk of new
+strandrisk runs in this process, with and without the policy slopes: "value only"
+(``policy=False``) computes what the peer computes -- the value tube, plus the TTR
+map -- and is the like-for-like ratio; the default also writes the slopes
+``dvalue_dx/dy`` the controllers steer by (a peer user computes those afterwards).
+hj_reachability (accuracy "high": WENO3, TVD-RK3, global Lax-Friedrichs) runs as a
+subprocess in its own venv on problem files written to /tmp
+(``benchmarks/peers/hj_peer.py``, the same MTR formulation). "cold" includes
+compilation; "warm" is the best of further solves (six for strandrisk, alternating
+between two forecasts; three for the peer) -- for strandrisk of new
 forecasts of the same shape (no recompile), for the peer repeats of its solve (its
 dynamics object is a static argument: a new forecast recompiles). strandrisk's
-"medium" (WENO3, TVD-RK2) is listed because its error equals "high"'s here.
+"medium" (WENO3, TVD-RK2) is listed because its error equals "high"'s on zermelo; the
+"TTR tube agreement" table shows how far "high" and "medium" are from "very_high" on
+the gyre (no closed form there), so that "equal accuracy" can be judged on both.
 Build the peer venv once::
 
     uv venv --python 3.11 .venv-hj
@@ -101,6 +108,20 @@ def errors(ttr_h, exact):
     return float(np.nanmean(e)), float(np.nanmax(e)), float(missing)
 
 
+def ttr_agreement(a, b):
+    """How far TTR tube ``a`` is from ``b`` (same grid): |a - b| where both reach, in h.
+
+    Returns (mean, 99th percentile, max) of ``|a - b|`` over the cells and saved times
+    where both reach the target, and the fraction of cells reachable in exactly one.
+    """
+    a, b = np.asarray(a), np.asarray(b)
+    both = np.isfinite(a) & np.isfinite(b)
+    d = np.abs(a - b)[both]
+    either = np.isfinite(a) | np.isfinite(b)
+    mismatch = (np.isfinite(a) != np.isfinite(b)).sum() / max(int(either.sum()), 1)
+    return float(d.mean()), float(np.percentile(d, 99)), float(d.max()), float(mismatch)
+
+
 def write_problem(path, ds, obs, target):
     save_t = np.linspace(0.0, to_seconds(ds.time.values[-1], ds.time.values[0]),
                          int(round(to_seconds(ds.time.values[-1], ds.time.values[0]) / 3600)) + 1)
@@ -126,21 +147,30 @@ def run_peer(problem, result):
     return out
 
 
-def time_ours(ds, obs, target, new_ds, settings=None):
+def time_ours(ds, obs, target, new_ds, settings=None, policy=True):
     t0 = time.perf_counter()
-    sol = solve_mtr(ds, target, u_max_mps=U_MAX, obstacles=obs, settings=settings)
+    sol = solve_mtr(ds, target, u_max_mps=U_MAX, obstacles=obs, settings=settings,
+                    policy=policy)
     cold = time.perf_counter() - t0
     warm = np.inf
-    for ds_k in (new_ds, ds, new_ds):  # the best of three: the machine is shared
+    for ds_k in (new_ds, ds) * 3:  # the best of six: the machine is shared
         t0 = time.perf_counter()
-        sol2 = solve_mtr(ds_k, target, u_max_mps=U_MAX, obstacles=obs, settings=settings)
+        sol2 = solve_mtr(ds_k, target, u_max_mps=U_MAX, obstacles=obs, settings=settings,
+                         policy=policy)
         warm = min(warm, time.perf_counter() - t0)
     return sol, sol2, cold, warm
+
+
+#: (accuracy, policy slopes) of the strandrisk runs; "value only" (policy=False) is the
+#: like-for-like one: the value tube (and TTR) and nothing else, as the peer computes.
+VARIANTS = (("high", True), ("high", False), ("medium", True), ("medium", False),
+            ("very_high", True))
 
 
 def main():
     tmp = Path(tempfile.mkdtemp(prefix="bench_hj_"))
     rows = []
+    sols = {}
     gyre, gyre_obs, gyre_target = gyre_problem()
     new_gyre = gyre_problem(epsilon=0.3)[0]  # another forecast, same shape
     mission, mission_obs, mission_target = mission_problem()
@@ -157,13 +187,16 @@ def main():
         "mission74": (mission, mission_obs, mission_target, new_mission),
         "zermelo": (zer, None, zer_target, new_zer),
     }.items():
-        for acc in ("high",) if name == "mission74" else ("high", "medium", "very_high"):
+        for acc, policy in VARIANTS:
             s = SolverSettings.with_accuracy(acc)
-            sol, sol2, cold, warm = time_ours(ds, obs, target, new, s)
-            row = dict(problem=name, solver=f"strandrisk {acc}", cold_s=cold, warm_s=warm)
+            sol, sol2, cold, warm = time_ours(ds, obs, target, new, s, policy)
+            if policy:
+                sols[name, acc] = sol.ttr_h.values
+            label = f"strandrisk {acc}" + ("" if policy else " value only")
+            row = dict(problem=name, solver=label, cold_s=cold, warm_s=warm)
             if name == "zermelo":
                 row["err"] = errors(sol.ttr_h.isel(time=0).values, exact)
-            if acc == "high":
+            if acc == "high" and policy:
                 path = tmp / f"ours_{name}.nc"
                 sol.to_netcdf(path)
                 row["saved_mb"] = path.stat().st_size / 1e6
@@ -189,13 +222,26 @@ def main():
         print(f"{r['problem']:15s} {r['solver']:26s} {r['cold_s']:8.2f} {r['warm_s']:8.3f} "
               f"{e[0]:10.3f} {e[1]:9.3f} {e[2]:8.4f} {r.get('saved_mb', np.nan):9.1f}")
     print()
+    print("ratio hj_reachability high / strandrisk, warm (cold):")
     for name in ("gyre+obstacle", "mission74", "zermelo"):
-        ours = next(r for r in rows if r["problem"] == name and r["solver"] == "strandrisk high")
         peer = [r for r in rows if r["problem"] == name and r["solver"].startswith("hj_")]
-        if peer:
-            p = peer[0]
-            print(f"{name}: hj_reachability / strandrisk  cold {p['cold_s'] / ours['cold_s']:.1f}x"
-                  f"  warm {p['warm_s'] / ours['warm_s']:.1f}x")
+        if not peer:
+            continue
+        p = peer[0]
+        for acc, policy in VARIANTS:
+            label = f"strandrisk {acc}" + ("" if policy else " value only")
+            ours = next(r for r in rows if r["problem"] == name and r["solver"] == label)
+            print(f"  {name:15s} {label:32s} {p['warm_s'] / ours['warm_s']:5.1f}x "
+                  f"({p['cold_s'] / ours['cold_s']:.1f}x)")
+    # Is "medium" (WENO3, TVD-RK2) as accurate as "high"? On the gyre there is no closed
+    # form: compare both TTR tubes (all saved times) with "very_high" (WENO5, TVD-RK3).
+    print()
+    print(f"{'TTR tube agreement':34s} {'mean h':>8s} {'p99 h':>8s} {'max h':>8s} "
+          f"{'reach mismatch':>14s}")
+    for name in ("gyre+obstacle", "zermelo"):
+        for a, b in (("high", "very_high"), ("medium", "very_high"), ("medium", "high")):
+            m, p99, mx, mis = ttr_agreement(sols[name, a], sols[name, b])
+            print(f"{name:15s} {a:>7s} vs {b:9s} {m:8.3f} {p99:8.3f} {mx:8.3f} {mis:14.5f}")
     print(f"cell crossing time at u_max on the zermelo grid: "
           f"{0.02 * M_PER_DEG / U_MAX / 3600:.2f} h; files in {tmp}")
     return 0

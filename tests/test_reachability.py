@@ -464,3 +464,74 @@ def test_wall_free_branch_equals_walled_solve_away_from_the_obstacle():
     np.testing.assert_allclose(free.dvalue_dx.values[:, far], walled.dvalue_dx.values[:, far],
                                atol=1e-4, rtol=1e-4)
     assert np.isinf(walled.value.values[:, ~far]).any() and np.isfinite(free.value.values).all()
+
+
+@pytest.mark.parametrize("case", ["small_obstacle", "highway_shadow"])
+def test_windowed_walled_scheme_equals_the_whole_grid_one(case, monkeypatch):
+    # Where the unsafe cells fit in the static window the walled scheme runs there only
+    # (wall-free elsewhere); the solve must be the whole-grid walled one. The highway's
+    # shadow outgrows the window during the solve, so both branches run there.
+    from strandrisk import reachability
+
+    if case == "small_obstacle":
+        ds, target = uniform((0.05, 0.02)), (0.2, 0.1, 0.2)
+        obs = obstacle_ds(ds, (-0.5, -0.4), (-0.3, -0.2))
+    else:
+        (ds, obs), target = highway_case(), (-0.5, 0.5, 0.1)
+    shape = (ds.sizes["lat"], ds.sizes["lon"])
+    assert reachability._window_shape(shape) is not None  # the window is in use here
+    windowed = solve_mtr(ds, target, u_max_mps=U_MAX, obstacles=obs)
+    monkeypatch.setattr(reachability, "_window_shape", lambda shape: None)
+    jax.clear_caches()
+    try:
+        whole = solve_mtr(ds, target, u_max_mps=U_MAX, obstacles=obs)
+    finally:
+        monkeypatch.undo()
+        jax.clear_caches()
+    for name in ("value", "ttr_h"):
+        a, b = windowed[name].values, whole[name].values
+        assert (np.isfinite(a) == np.isfinite(b)).all(), name
+        np.testing.assert_allclose(a, b, atol=1e-3, rtol=0, equal_nan=True)
+    for name in ("dvalue_dx", "dvalue_dy"):
+        # (s/m, up to ~7 here; J agrees to float32 rounding, ~1e-4 relative after 72 h)
+        np.testing.assert_allclose(windowed[name].values, whole[name].values, atol=1e-4,
+                                   rtol=1e-3)
+    if case == "small_obstacle":  # no shadow (u_max > |c|): the window always fits
+        inf = ~np.isfinite(windowed.value.values)
+        assert (inf == windowed.obstacle.values[None]).all()
+
+
+@pytest.mark.parametrize("scheme", ["first", "weno3", "weno5"])
+def test_prepadded_differences_equal_the_per_axis_ones(scheme):
+    # The solver pads both axes once (`schemes.pad_linear_2d`) and reads both axes'
+    # stencils from it; that must be the per-axis linear-ghost differences exactly.
+    rng = np.random.default_rng(3)
+    phi = jnp.asarray(rng.normal(size=(17, 23)).cumsum(axis=0).cumsum(axis=1), jnp.float32)
+    padded = schemes.pad_linear_2d(phi, schemes.HALF_WIDTH[scheme])
+    for axis in (0, 1):
+        want = schemes.one_sided_differences(phi, axis, scheme)
+        got = schemes.one_sided_differences(padded, axis, scheme, padded=True)
+        for g, w in zip(got, want, strict=True):
+            assert g.shape == phi.shape
+            np.testing.assert_allclose(np.asarray(g), np.asarray(w), rtol=1e-6, atol=1e-5)
+
+
+def test_value_only_solve_equals_the_full_one_and_refuses_to_plan():
+    # policy=False skips the slopes (what a TTR map needs, and what hj_reachability
+    # computes): the value function and TTR are the very same numbers.
+    from strandrisk.reachability import plan_from_solution
+
+    ds = analytic.double_gyre(0.5, epsilon=0.2, region=(-1.0, 1.0, -1.0, 1.0),
+                              resolution_deg=0.04, times=(T0, T0 + np.timedelta64(2, "D"),
+                                                          np.timedelta64(6, "h")))
+    lo, la = np.meshgrid(ds.lon.values, ds.lat.values)
+    obs = xr.Dataset({"obstacle": (("lat", "lon"), (np.abs(lo - 0.3) < 0.15)
+                                   & (np.abs(la + 0.2) < 0.1))},
+                     coords={"lat": ds.lat.values, "lon": ds.lon.values})
+    full = solve_mtr(ds, (-0.4, 0.3, 0.1), obstacles=obs)
+    lean = solve_mtr(ds, (-0.4, 0.3, 0.1), obstacles=obs, policy=False)
+    assert "dvalue_dx" in full and "dvalue_dx" not in lean
+    np.testing.assert_array_equal(lean.value.values, full.value.values)
+    np.testing.assert_array_equal(lean.ttr_h.values, full.ttr_h.values)
+    with pytest.raises(ValueError, match="policy=False"):
+        plan_from_solution(lean, T0)

@@ -63,7 +63,9 @@ def plan_from_solution(ds: xr.Dataset, t_ref) -> Plan:
     """Build a `Plan` from a `solve_mtr` Dataset, times as seconds since ``t_ref``."""
     for name in ("value", "dvalue_dx", "dvalue_dy"):
         if name not in ds:
-            raise ValueError(f"plan_from_solution: no variable '{name}' (not a solve_mtr result)")
+            hint = (" (solved with policy=False: solve again with policy=True)"
+                    if name != "value" and "value" in ds else " (not a solve_mtr result)")
+            raise ValueError(f"plan_from_solution: no variable '{name}'{hint}")
     value_h = ds["value"].values
     free = np.isfinite(value_h)
     cap = np.nanmax(np.where(free, value_h, -np.inf)) if free.any() else 0.0

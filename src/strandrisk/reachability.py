@@ -42,7 +42,9 @@ sqrt(u_eff^2 - v_n^2)`` (the heading that cancels the normal current: the vessel
 slides along the edge, nothing of the cap is transported); where the current wins,
 the upwind slope (the cap travels upstream at the net speed ``|v_n| - u_eff``). This
 carves the inescapable "shadow" upstream of an obstacle (matched against its closed
-form in the tests) and lets nothing leak anywhere else.
+form in the tests) and lets nothing leak anywhere else. This walled scheme costs ~2x
+the wall-free one per cell; where the unsafe cells fit in a fixed window (a third of
+the box a side) it runs there only, and the wall-free scheme elsewhere.
 
 Obstacle regridding: a solver cell is an obstacle if any obstacle cell of the
 `strandrisk.bathymetry.load_obstacles` grid overlaps it with positive area
@@ -170,40 +172,114 @@ def _godunov_slope(p_m, p_p, v_n, q_other, ueff):
     return jnp.where(p_m <= p_p, up, down)
 
 
-def _slopes(J, vx, vy, obstacle, j_high, inv_dx, inv_dy, ueff, scheme, walled):
-    """One-sided slopes (s/m); Godunov next to unsafe cells. Returns them and the mask.
+def _wall_masks(unsafe, k, margin):
+    """The masks of `_slopes` from the unsafe cells grown by ``margin`` cells.
 
-    *Unsafe* cells are obstacles and cells whose value exceeds every obstacle-free value
-    (``J > j_high``, only reachable from the obstacle cap). Their values never enter a
-    WENO stencil or the Lax-Friedrichs dissipation (which would smear the cap into free
-    water); on an axis where a cell or its neighbour is unsafe, both one-sided slopes
-    are first order and collapse to the Godunov slope, so the cap travels only along
-    characteristics: upstream at the net speed ``|v_n| - ueff`` where the current into
-    the unsafe set beats the thrust, not at all where the vessel can hold off.
-    ``walled`` (static): False skips all of this (no obstacle, so nothing is unsafe).
+    Parameters
+    ----------
+    unsafe : (ny, nx) bool array
+        Obstacles and cells above every obstacle-free value.
+    k : int
+        Half width of the scheme's stencil.
+    margin : int
+        Cells the unsafe set is grown by on both axes (a box) before the masks are
+        taken: 0 gives the masks of ``unsafe`` itself.
+
+    Returns
+    -------
+    near_x, near_y, on_x, on_y : (ny, nx) bool arrays
+        Within ``k`` (``near``: first-order slopes) or 1 (``on``: Godunov slopes) cells
+        along the axis of a grown unsafe cell.
     """
-    fxm, fxp, hxm, hxp = schemes.one_sided_differences(J, 1, scheme)
-    fym, fyp, hym, hyp = schemes.one_sided_differences(J, 0, scheme)
-    if not walled:
-        unsafe = jnp.zeros_like(obstacle)
-        return hxm * inv_dx, hxp * inv_dx, hym * inv_dy, hyp * inv_dy, unsafe
-    unsafe = obstacle | (J > j_high)
-    k = schemes.HALF_WIDTH[scheme]
-    near_x = schemes.near_blocked(unsafe, 1, k)
-    near_y = schemes.near_blocked(unsafe, 0, k)
+    grow_y = schemes.near_blocked(unsafe, 0, margin) if margin else unsafe
+    grow_x = schemes.near_blocked(unsafe, 1, margin) if margin else unsafe
+    return (schemes.near_blocked(grow_y, 1, k + margin),
+            schemes.near_blocked(grow_x, 0, k + margin),
+            schemes.near_blocked(grow_y, 1, 1 + margin),
+            schemes.near_blocked(grow_x, 0, 1 + margin))
+
+
+def _slopes(P, vx, vy, masks, inv_dx, inv_dy, ueff, scheme):
+    """One-sided slopes (s/m) of the padded field ``P``; Godunov next to unsafe cells.
+
+    ``P`` is `schemes.pad_linear_2d` of J (or a window of it, ghost ring included) with
+    the scheme's half width; the slopes are on its interior. *Unsafe* cells are
+    obstacles and cells whose value exceeds every obstacle-free value (``J > j_high``,
+    only reachable from the obstacle cap). Their values never enter a WENO stencil or
+    the Lax-Friedrichs dissipation (which would smear the cap into free water); on an
+    axis where a cell or its neighbour is unsafe, both one-sided slopes are first order
+    and collapse to the Godunov slope, so the cap travels only along characteristics:
+    upstream at the net speed ``|v_n| - ueff`` where the current into the unsafe set
+    beats the thrust, not at all where the vessel can hold off.
+    ``masks``: `_wall_masks` (None: nothing unsafe here, all of this skipped).
+    """
+    fxm, fxp, hxm, hxp = schemes.one_sided_differences(P, 1, scheme, padded=True)
+    fym, fyp, hym, hyp = schemes.one_sided_differences(P, 0, scheme, padded=True)
+    if masks is None:
+        return hxm * inv_dx, hxp * inv_dx, hym * inv_dy, hyp * inv_dy
+    near_x, near_y, on_x, on_y = masks
     px_m = jnp.where(near_x, fxm, hxm) * inv_dx
     px_p = jnp.where(near_x, fxp, hxp) * inv_dx
     qy_m = jnp.where(near_y, fym, hym) * inv_dy
     qy_p = jnp.where(near_y, fyp, hyp) * inv_dy
-    on_x = schemes.near_blocked(unsafe, 1, 1)
-    on_y = schemes.near_blocked(unsafe, 0, 1)
     gx = _godunov_slope(px_m, px_p, vx, 0.5 * (qy_m + qy_p), ueff)
     px_m = jnp.where(on_x, gx, px_m)
     px_p = jnp.where(on_x, gx, px_p)
     gy = _godunov_slope(qy_m, qy_p, vy, 0.5 * (px_m + px_p), ueff)
     qy_m = jnp.where(on_y, gy, qy_m)
     qy_p = jnp.where(on_y, gy, qy_p)
-    return px_m, px_p, qy_m, qy_p, unsafe
+    return px_m, px_p, qy_m, qy_p
+
+
+def _padded(J, k):
+    """`schemes.pad_linear_2d` of J: the ghost rings of both axes in one array.
+
+    XLA writes it once per stage and the stencils of both axes read offsets of it, in
+    place of a one-axis pad per axis whose x-axis ``concatenate`` was fused into the
+    stage loop (interleaved A/B, min of 15: zermelo kernel 0.87-0.91x, bit-identical
+    results). The barrier keeps that layout (without it: 1.02-1.04x, within noise).
+    """
+    return jax.lax.optimization_barrier(schemes.pad_linear_2d(J, k))
+
+
+def _window_shape(shape):
+    """The static window that the walled scheme is confined to, or None.
+
+    Where every unsafe cell fits in the window with a guard ring (`_window_start`),
+    the walled scheme (masks and Godunov slopes, ~2x the wall-free cost per cell)
+    runs on the window only and the wall-free scheme on the grid. A side of
+    ``max(32, n // 3)`` cells, static per grid shape (no recompile when the obstacles
+    or the forecast change); None (the walled scheme on the whole grid) where that is
+    more than half the grid on an axis, as the window's fixed costs would then
+    outweigh what it saves. On the bench's gyre+obstacle problem the unsafe set spans
+    at most 38 x 15 cells of the 200 x 200 grid (window 66 x 66).
+    """
+    side = [max(32, n // 3) for n in shape]
+    if any(w > n // 2 for w, n in zip(side, shape, strict=True)):
+        return None
+    return tuple(side)
+
+
+def _window_start(unsafe, win, guard):
+    """Where a ``win`` window holds every unsafe cell ``guard`` cells from its edges.
+
+    Returns ``(r0, c0, fits)``: the window's first row and column (centred on the
+    unsafe cells' bounding box, clamped to the grid) and whether every unsafe cell
+    lies at least ``guard`` cells inside each window edge that is not a grid edge.
+    """
+    def axis(any_unsafe, w):
+        n = any_unsafe.shape[0]
+        idx = jnp.arange(n)
+        lo = jnp.min(jnp.where(any_unsafe, idx, n))
+        hi = jnp.max(jnp.where(any_unsafe, idx, -1))
+        start = jnp.clip((lo + hi + 1) // 2 - w // 2, 0, n - w)
+        ok = (((lo - start >= guard) | (start == 0))
+              & ((start + w - 1 - hi >= guard) | (start + w == n)))
+        return start, ok
+
+    r0, ok_r = axis(jnp.any(unsafe, axis=1), win[0])
+    c0, ok_c = axis(jnp.any(unsafe, axis=0), win[1])
+    return r0, c0, ok_r & ok_c
 
 
 def _descent_slope(s_m, s_p):
@@ -213,10 +289,23 @@ def _descent_slope(s_m, s_p):
     return jnp.where(ridge, steeper, 0.5 * (s_m + s_p))
 
 
-@functools.partial(jax.jit, static_argnames=("scheme", "rk_order"))
+#: XLA CPU fast math for the kernel only, keeping IEEE infinities and NaNs (the value
+#: and TTR use them): reassociation and reciprocal division, ~12 % faster per solve, TTR
+#: within 1e-4 h of the strict build (benchmarks/bench_hj.py).
+_KERNEL_COMPILER_OPTIONS = {
+    "xla_cpu_enable_fast_math": True,
+    "xla_cpu_fast_math_honor_infs": True,
+    "xla_cpu_fast_math_honor_nans": True,
+}
+
+
+@functools.partial(jax.jit, static_argnames=("scheme", "rk_order", "policy"),
+                   compiler_options=_KERNEL_COMPILER_OPTIONS)
 def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_cap, j_high,
-                ueff, cfl, *, scheme, rk_order):
+                ueff, cfl, *, scheme, rk_order, policy=True):
     """Backward MTR from ``save_t[-1]``; returns TTR (h), J (h) and the policy slopes.
+
+    ``policy`` (static) False: no slopes (None in their place), TTR and J only.
 
     ``u, v`` (nt, ny, nx) m/s; ``field_t`` (nt,) and ``save_t`` (ns,) seconds on one
     clock, ``save_t`` evenly spaced; ``inv_dx`` (ny, 1) and ``inv_dy`` 1/m per cell.
@@ -227,7 +316,10 @@ def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_c
     reversal or post-pass over the whole tube); with no obstacle cell a wall-free copy
     of the solve runs (``lax.cond`` on the traced mask: both live in one executable, so
     adding or removing obstacles does not recompile), which skips the unsafe masks and
-    the Godunov slopes, about half of each stage's cost.
+    the Godunov slopes. The walled copy builds its masks once per step, not per stage,
+    and confines them to a window around the unsafe cells where those fit in it
+    (`step_windowed`; interleaved A/B, min of 20: gyre kernel 0.73-0.85x of the
+    whole-grid walled step, TTR within 4e-5 h of it, the same reachable set).
     """
     f32 = jnp.float32
     t_end = save_t[-1]
@@ -242,61 +334,138 @@ def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_c
     def post(J):  # the hard constraint: the cap in obstacles, nothing above it elsewhere
         return jnp.where(obstacle, j_cap, jnp.minimum(J, j_cap))
 
-    def solve(walled):
-        def evaluate(J, tau):
-            """dJ/dtau and the policy slopes of J at tau."""
-            t = t_end - tau
-            i, w = _time_weights(field_t, t)
-            vx = (1.0 - w) * u[i] + w * u[i + 1]
-            vy = (1.0 - w) * v[i] + w * v[i + 1]
-            px_m, px_p, qy_m, qy_p, unsafe = _slopes(J, vx, vy, obstacle, j_high, inv_dx,
-                                                     inv_dy, ueff, scheme, walled)
-            p = 0.5 * (px_m + px_p)
-            q = 0.5 * (qy_m + qy_p)
-            ham = p * vx + q * vy - ueff * jnp.sqrt(p * p + q * q)
-            # Local Lax-Friedrichs: alpha_i >= |dH/dp_i| = |v_i - ueff p_i/|p|| <= |v_i| + ueff.
-            diss = (0.5 * (jnp.abs(vx) + ueff) * (px_p - px_m)
-                    + 0.5 * (jnp.abs(vy) + ueff) * (qy_p - qy_m))
-            dj = jnp.where(target, -1.0, ham + diss)  # l = -1 in T
-            if walled:
-                dj = jnp.where(obstacle, 0.0, dj)
-            off = unsafe | target
-            gx = jnp.where(off, 0.0, _descent_slope(px_m, px_p))
-            gy = jnp.where(off, 0.0, _descent_slope(qy_m, qy_p))
-            return dj, gx, gy
+    def currents_at(t):
+        i, w = _time_weights(field_t, t)
+        return (1.0 - w) * u[i] + w * u[i + 1], (1.0 - w) * v[i] + w * v[i + 1]
 
-        def step(J, tau, dj=None):
-            """One TVD-RK step from tau (``dj``: the first stage's rate, if known)."""
+    k = schemes.HALF_WIDTH[scheme]
+    win = _window_shape(obstacle.shape)
+
+    def rate(P, vx, vy, masks, tgt, obs, inv_dx_):
+        """dJ/dtau from the padded J ``P``; ``obs`` None: no obstacle cell in there."""
+        px_m, px_p, qy_m, qy_p = _slopes(P, vx, vy, masks, inv_dx_, inv_dy, ueff, scheme)
+        p = 0.5 * (px_m + px_p)
+        q = 0.5 * (qy_m + qy_p)
+        ham = p * vx + q * vy - ueff * jnp.sqrt(p * p + q * q)
+        # Local Lax-Friedrichs: alpha_i >= |dH/dp_i| = |v_i - ueff p_i/|p|| <= |v_i| + ueff.
+        diss = (0.5 * (jnp.abs(vx) + ueff) * (px_p - px_m)
+                + 0.5 * (jnp.abs(vy) + ueff) * (qy_p - qy_m))
+        dj = jnp.where(tgt, -1.0, ham + diss)  # l = -1 in T
+        return dj if obs is None else jnp.where(obs, 0.0, dj)
+
+    def policy_slopes(P, vx, vy, masks, off, inv_dx_):
+        """The saved policy slopes: first order (Godunov next to unsafe cells)."""
+        px_m, px_p, qy_m, qy_p = _slopes(P, vx, vy, masks, inv_dx_, inv_dy, ueff, "first")
+        return (jnp.where(off, 0.0, _descent_slope(px_m, px_p)),
+                jnp.where(off, 0.0, _descent_slope(qy_m, qy_p)))
+
+    def windowed(r0, c0):
+        """Slicers of the window at (r0, c0): the field, its padded copy, inv_dx."""
+        def cut(x):
+            return jax.lax.dynamic_slice(x, (r0, c0), win)
+
+        def cut_padded(P, kk):
+            return jax.lax.dynamic_slice(P, (r0, c0), (win[0] + 2 * kk, win[1] + 2 * kk))
+
+        return cut, cut_padded, jax.lax.dynamic_slice(inv_dx, (r0, 0), (win[0], 1))
+
+    def paste(full, part, r0, c0, fits):
+        """``full`` with ``part`` written at (r0, c0); ``fits`` (traced) is True here.
+
+        The ``cond`` is a fusion boundary: with a plain ``dynamic_update_slice`` XLA
+        fuses the whole-grid computation of ``full`` and the window's into one loop
+        over the grid that branches per cell (gyre kernel 2.3x slower than without a
+        window); here ``full`` is written once and ``part`` copied in place.
+        """
+        return jax.lax.cond(fits, lambda f, p: jax.lax.dynamic_update_slice(f, p, (r0, c0)),
+                            lambda f, p: f, full, part)
+
+    def solve(walled):
+        def step_full(J, tau):
+            """One TVD-RK step from tau, the walled scheme (if any) on the whole grid."""
             base = J
+            masks = None
+            if walled:
+                # The unsafe set of the step's start, grown by one cell: within one step
+                # (CFL < 1) the cap moves less than a cell, so this covers every stage,
+                # and the masks are built once per step instead of once per stage
+                # (interleaved A/B, min of 15: gyre kernel 0.86x; TTR within 1.5e-5 h of
+                # the per-stage masks, the same reachable set).
+                masks = _wall_masks(obstacle | (J > j_high), k, 1)
             for st in range(rk_order):
-                if st > 0 or dj is None:
-                    dj = evaluate(J, tau + c_rk[st] * dtau)[0]
-                J = post(a_rk[st] * base + b_rk[st] * post(J + dtau * dj))
+                vx, vy = currents_at(t_end - (tau + c_rk[st] * dtau))
+                dj = rate(_padded(J, k), vx, vy, masks, target, obstacle if walled else None,
+                          inv_dx)
+                # The convex combination of two constrained fields is constrained: no
+                # second post (a ``minimum`` after it splits XLA's fusion, 2-10x slower).
+                J = a_rk[st] * base + b_rk[st] * post(J + dtau * dj)
             return J
 
-        def saved(J, j, gx, gy):
+        def step_windowed(J, tau, r0, c0, fits):
+            """`step_full`'s walled step with the walled scheme confined to the window.
+
+            Every unsafe cell lies ``k + 2`` cells inside the window (`_window_start`):
+            the cells whose masks are set (within ``k + 1`` of the grown unsafe set) are
+            inside it, and the wall-free scheme outside reads no unsafe value during the
+            step. The window's results replace the wall-free ones there after every
+            stage. (Running the whole step on the window plus a ``3 k`` ring and pasting
+            once per step measured no faster: 0.75-0.90x against 0.73-0.85x.)
+            """
+            cut, cut_padded, inv_dx_w = windowed(r0, c0)
+            base, base_w = J, cut(J)
+            obs_w, tgt_w = cut(obstacle), cut(target)
+            masks = _wall_masks(cut(obstacle | (J > j_high)), k, 1)
+            for st in range(rk_order):
+                vx, vy = currents_at(t_end - (tau + c_rk[st] * dtau))
+                P = _padded(J, k)
+                dj = rate(P, vx, vy, None, target, None, inv_dx)
+                dj_w = rate(cut_padded(P, k), cut(vx), cut(vy), masks, tgt_w, obs_w, inv_dx_w)
+                J_w = a_rk[st] * base_w + b_rk[st] * jnp.where(
+                    obs_w, j_cap, jnp.minimum(cut(J) + dtau * dj_w, j_cap))
+                J = a_rk[st] * base + b_rk[st] * post(J + dtau * dj)
+                J = paste(J, J_w, r0, c0, fits)
+            return J
+
+        def step(J, tau):
+            """One TVD-RK step from tau (windowed where the unsafe cells fit, see above)."""
+            if not walled or win is None:
+                return step_full(J, tau)
+            r0, c0, fits = _window_start(obstacle | (J > j_high), win, k + 2)
+            return jax.lax.cond(fits, lambda J: step_windowed(J, tau, r0, c0, fits),
+                                lambda J: step_full(J, tau), J)
+
+        def saved(J, j):
             """Saved time ``j``: D* = t_end + J* - t where J* <= 0 (paper), NaN elsewhere.
 
-            J* in hours (+inf where unsafe) and the policy slopes beside it.
+            J* in hours (+inf where unsafe) and the policy slopes beside it: first-order
+            one-sided slopes (Godunov next to unsafe cells, as in the scheme) through
+            `_descent_slope`. (The scheme's WENO slopes here cost as much as a stage.)
             """
+            vx, vy = currents_at(save_t[j])
             unsafe = obstacle | (J > j_high)
+            off = unsafe | target
+            # The walled policy slopes cost ~25 % of the gyre+obstacle kernel; a window
+            # here as in `step_windowed` (wall-free slopes on the grid, pasted over by
+            # the window's) measured slower still, 1.06-1.07x: the copies and ``cond``
+            # cost more than the first-order Godunov slopes they save.
             ttr = t_end + J - save_t[j]
             ttr_h = jnp.where((J <= 0) & ~unsafe, jnp.maximum(ttr, 0.0) / 3600.0, jnp.nan)
             value_h = jnp.where(unsafe, jnp.inf, J / 3600.0)
+            if not policy:
+                return ttr_h, value_h
+            masks = _wall_masks(unsafe, 1, 0) if walled else None
+            gx, gy = policy_slopes(_padded(J, 1), vx, vy, masks, off, inv_dx)
             return ttr_h, value_h, gx, gy
 
         def interval_step(J, j):
             tau0 = (ns - 1 - j).astype(f32) * interval  # saved time j, backward in tau
-            # The first stage's evaluation also gives the policy slopes at this saved time.
-            dj, gx, gy = evaluate(J, tau0)
 
             def advance(J):
-                J = step(J, tau0, dj)
                 return jax.lax.fori_loop(
-                    1, n_sub, lambda i, Jc: step(Jc, tau0 + i.astype(f32) * dtau), J)
+                    0, n_sub, lambda i, Jc: step(Jc, tau0 + i.astype(f32) * dtau), J)
 
-            # Saved time 0 (t_start) needs only its slopes: no step past it.
-            return jax.lax.cond(j > 0, advance, lambda J: J, J), saved(J, j, gx, gy)
+            # Saved time 0 (t_start) needs only its outputs: no step past it.
+            return jax.lax.cond(j > 0, advance, lambda J: J, J), saved(J, j)
 
         def run(_):
             # reverse=True: the scan starts at t_end and stacks each output at its index,
@@ -305,7 +474,8 @@ def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_c
 
         return run
 
-    ttr_h, value_h, gxs, gys = jax.lax.cond(jnp.any(obstacle), solve(True), solve(False), None)
+    out = jax.lax.cond(jnp.any(obstacle), solve(True), solve(False), None)
+    ttr_h, value_h, gxs, gys = out if policy else (*out, None, None)
     return ttr_h, value_h, gxs, gys, n_sub
 
 
@@ -370,7 +540,7 @@ def _window(currents, t_start, t_end):
 
 def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles=None,
               disturbance_mps: float = 0.0, t_start=None, t_end=None,
-              settings: SolverSettings | None = None) -> xr.Dataset:
+              settings: SolverSettings | None = None, policy: bool = True) -> xr.Dataset:
     """Backward HJ-MTR from ``t_end`` to ``t_start`` on the grid of ``currents``.
 
     Parameters
@@ -390,6 +560,11 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
         The horizon (default: the currents' first and last times).
     settings : SolverSettings, optional
         Numerics (default ``SolverSettings()``: WENO3, TVD-RK3, CFL 0.75, hourly).
+    policy : bool
+        Also compute the policy slopes ``dvalue_dx``/``dvalue_dy`` that
+        `plan_from_solution` needs (default). False returns the value function and the
+        TTR map only -- what a TTR figure needs, and what hj_reachability computes
+        (about 25 % less time with obstacles, half the memory).
 
     Returns
     -------
@@ -397,7 +572,7 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
         ``ttr_h`` (hours to reach the target when leaving (lat, lon) at ``time``; NaN
         where it cannot be reached by ``t_end``, in obstacles and inescapable cells),
         ``value`` (J* in hours, +inf where blocked), ``dvalue_dx``/``dvalue_dy``
-        (the policy slopes of J*, s/m), ``obstacle`` (the regridded mask), on
+        (the policy slopes of J*, s/m; only with ``policy``), ``obstacle`` (the regridded mask), on
         ("time", "lat", "lon"); the settings and target in ``attrs``.
 
     Raises
@@ -408,10 +583,13 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
         outside the box, inside an obstacle, or smaller than one cell.
     """
     s = settings or SolverSettings()
-    # (NaN is checked below on the plain arrays: xarray's isnull costs ~10 ms per solve.)
+    # (NaN is checked below on the plain arrays: xarray's isnull costs ~10 ms per solve;
+    # ``np.max`` propagates NaN and is ~1.5x faster than ``np.isnan(x).any()``, which
+    # allocates a mask of the whole forecast.)
     check_currents(currents, "solve_mtr: currents", check_nan=False)
     for name in ("u", "v"):
-        if np.isnan(currents[name].values).any():
+        x = currents[name].values
+        if x.size and np.isnan(np.max(x)):
             raise ValueError(f"solve_mtr: currents: variable '{name}' contains NaN")
     if not np.isfinite(u_max_mps) or u_max_mps <= 0:
         raise ValueError(f"solve_mtr: u_max_mps must be > 0, got {u_max_mps}")
@@ -460,7 +638,12 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
     # steeper g would make a strong kink at J* = 0 that the scheme smears into the tube).
     u_arr = np.asarray(cur["u"].values, np.float32)
     v_arr = np.asarray(cur["v"].values, np.float32)
-    v_max = float(np.sqrt(np.max(u_arr.astype(np.float64) ** 2 + v_arr.astype(np.float64) ** 2)))
+    # The speed bound in float32 with one scratch array: the float64 copies cost ~3.5 ms
+    # per 200 x 200 x 41 solve; float32 rounding moves g0 by ~1e-7 relative (nothing).
+    speed2 = np.multiply(u_arr, u_arr)
+    speed2 += v_arr * v_arr
+    v_max = float(np.sqrt(np.float64(speed2.max())))
+    del speed2
     # (+1 s outside the frozen cells, so that J <= 0 at t_end exactly on the target.)
     g0 = np.where(target_mask, 0.0, np.maximum(dist_deg - t_r, 0.0) * M_PER_DEG
                   / (u_max_mps + v_max) + 1.0).astype(np.float32)
@@ -470,25 +653,33 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
     inv_dx = 1.0 / (dlon * M_PER_DEG * np.cos(np.deg2rad(lat)))[:, None]
     inv_dy = 1.0 / (dlat * M_PER_DEG)
 
-    f32 = jnp.float32
+    # Small inputs go in as numpy float32 (the jit's C++ path transfers them): each
+    # ``jnp.asarray(x, f32)`` / ``jnp.float32(x)`` with a dtype change is an eager
+    # dispatch, ~3 ms per solve for the 13 of them. The large currents go through
+    # ``jnp.asarray`` (no copy on CPU; a numpy argument to the jit is copied, ~0.4 ms).
+    f32 = np.float32
     ttr_h, value_h, gxs, gys, n_sub = _mtr_kernel(
         jnp.asarray(u_arr), jnp.asarray(v_arr),
-        jnp.asarray(field_s, f32), jnp.asarray(save_s, f32), jnp.asarray(inv_dx, f32),
-        f32(inv_dy), jnp.asarray(target_mask), jnp.asarray(obstacle), jnp.asarray(g0),
+        np.asarray(field_s, f32), np.asarray(save_s, f32), np.asarray(inv_dx, f32),
+        f32(inv_dy), target_mask, obstacle, g0,
         f32(j_cap), f32(j_high), f32(u_max_mps - disturbance_mps), f32(s.cfl),
-        scheme=s.scheme, rk_order=s.rk_order)
+        scheme=s.scheme, rk_order=s.rk_order, policy=bool(policy))
     dims = (TIME, LAT, LON)
+    variables = {
+        "ttr_h": (dims, np.asarray(ttr_h),
+                  {"units": "h", "long_name": "safe time to reach the target (D*)"}),
+        "value": (dims, np.asarray(value_h),
+                  {"units": "h", "long_name": "J*: arrival time minus t_end where <= 0; "
+                   "+inf in obstacles and inescapable cells"}),
+    }
+    if policy:
+        variables["dvalue_dx"] = (dims, np.asarray(gxs), {
+            "units": "s m-1", "long_name": "eastward slope of J* for the policy"})
+        variables["dvalue_dy"] = (dims, np.asarray(gys), {
+            "units": "s m-1", "long_name": "northward slope of J* for the policy"})
     ds = xr.Dataset(
         {
-            "ttr_h": (dims, np.asarray(ttr_h),
-                      {"units": "h", "long_name": "safe time to reach the target (D*)"}),
-            "value": (dims, np.asarray(value_h),
-                      {"units": "h", "long_name": "J*: arrival time minus t_end where <= 0; "
-                       "+inf in obstacles and inescapable cells"}),
-            "dvalue_dx": (dims, np.asarray(gxs),
-                          {"units": "s m-1", "long_name": "eastward slope of J* for the policy"}),
-            "dvalue_dy": (dims, np.asarray(gys),
-                          {"units": "s m-1", "long_name": "northward slope of J* for the policy"}),
+            **variables,
             "obstacle": ((LAT, LON), obstacle, {"long_name": "obstacle cells on the solver grid"}),
         },
         coords={TIME: from_seconds(save_s, t0), LAT: lat, LON: lon},

@@ -77,18 +77,43 @@ def _weno5(v1, v2, v3, v4, v5):
     return (a1 * f1 + a2 * f2 + a3 * f3) / (a1 + a2 + a3)
 
 
-def one_sided_differences(phi: jnp.ndarray, axis: int, scheme: str):
+def pad_linear_2d(phi: jnp.ndarray, k: int) -> jnp.ndarray:
+    """``phi`` (ny, nx) with ``k`` linearly extrapolated ghost cells on both axes.
+
+    The corners are extrapolated too but no one-sided difference reads them. Input of
+    `one_sided_differences` with ``padded=True``.
+    """
+    return _pad_linear(_pad_linear(phi, k, 0), k, 1)
+
+
+def one_sided_differences(phi: jnp.ndarray, axis: int, scheme: str, padded: bool = False):
     """First-order and high-order one-sided differences of ``phi`` along ``axis``.
 
     Returns ``(first_minus, first_plus, high_minus, high_plus)``, each ``h * phi_x``
     (not divided by h), with linearly extrapolated ghost cells at the box edges. No
     blocked-cell handling: see `upwind_differences` and `near_blocked`.
+
+    Parameters
+    ----------
+    phi : (ny, nx) array
+        The field, or with ``padded`` its `pad_linear_2d` with the scheme's half width.
+    axis : int
+        0 (lat) or 1 (lon).
+    scheme : {"first", "weno3", "weno5"}
+    padded : bool
+        ``phi`` already holds the ghost cells on both axes; the results are on the
+        interior (``phi.shape`` minus the ghosts).
     """
     if scheme not in HALF_WIDTH:
         raise ValueError(f"unknown upwind scheme {scheme!r}; valid: {', '.join(HALF_WIDTH)}")
     k = HALF_WIDTH[scheme]
-    n = phi.shape[axis]
-    xp = _pad_linear(phi, k, axis)
+    if padded:
+        other = 1 - axis
+        xp = lax.slice_in_dim(phi, k, phi.shape[other] - k, axis=other)
+        n = phi.shape[axis] - 2 * k
+    else:
+        n = phi.shape[axis]
+        xp = _pad_linear(phi, k, axis)
     m = xp.shape[axis]
     d = lax.slice_in_dim(xp, 1, m, axis=axis) - lax.slice_in_dim(xp, 0, m - 1, axis=axis)
 
