@@ -63,7 +63,16 @@ import xarray as xr
 
 from . import schemes
 from .grid import M_PER_DEG, axis_step
-from .schema import LAT, LON, TIME, check_currents, from_seconds, obstacles_dataset, to_seconds
+from .schema import (
+    LAT,
+    LON,
+    TIME,
+    bracket,
+    check_currents,
+    from_seconds,
+    obstacles_dataset,
+    to_seconds,
+)
 
 __all__ = [
     "SolverSettings",
@@ -533,9 +542,9 @@ def _window(currents, t_start, t_end):
     if t0 < t[0] or t1 > t[-1]:
         raise ValueError(f"solve_mtr: horizon {t0} .. {t1} is longer than the currents "
                          f"({t[0]} .. {t[-1]})")
-    i0 = max(int(np.searchsorted(t, t0, side="right")) - 1, 0)
-    i1 = min(int(np.searchsorted(t, t1, side="left")), t.size - 1)
-    return t0, t1, currents.isel(time=slice(i0, max(i1, i0 + 1) + 1))
+    steps = bracket(t, t0, t1)  # t0 < t1 <= t[-1]: it starts at most at t.size - 2
+    steps = slice(steps.start, max(steps.stop, steps.start + 2))  # the kernel needs two
+    return t0, t1, currents.isel(time=steps)
 
 
 def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles=None,
