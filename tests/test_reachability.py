@@ -535,3 +535,24 @@ def test_value_only_solve_equals_the_full_one_and_refuses_to_plan():
     np.testing.assert_array_equal(lean.ttr_h.values, full.ttr_h.values)
     with pytest.raises(ValueError, match="policy=False"):
         plan_from_solution(lean, T0)
+
+
+def test_target_next_to_a_coast_on_a_coarser_grid_is_solved_from_its_free_cells():
+    # Currents on 0.08 x 0.04 deg (HYCOM-like), obstacles on 0.02 deg from lon 0 on, the
+    # target centre at lon -0.03: its solver cell [-0.08, 0] touches the obstacle cell
+    # [-0.01, 0.01] (blocked by the conservative regrid), but the target is in free water.
+    ds = uniform((0.0, 0.0), res=0.04).isel(lon=slice(None, None, 2))
+    lon = np.arange(-1.0, 1.0 + 1e-9, 0.02)
+    lat = np.arange(-1.0, 1.0 + 1e-9, 0.02)
+    lo, la = np.meshgrid(lon, lat)
+    obs = xr.Dataset({"obstacle": (("lat", "lon"), (lo >= -0.005) & (np.abs(la) <= 0.5))},
+                     coords={"lat": lat, "lon": lon})
+    target = (-0.03, 0.0, 0.2)
+    sol = solve_mtr(ds, target, u_max_mps=U_MAX, obstacles=obs)
+    j = int(np.argmin(np.abs(sol.lat.values)))
+    i = int(np.argmin(np.abs(sol.lon.values + 0.03)))
+    assert sol.obstacle.values[j, i]  # the centre's solver cell is blocked ...
+    west = (sol.lon.values < -0.1) & (sol.lon.values > -0.2)
+    assert np.isfinite(sol.ttr_h.isel(time=0).values[j, west]).all()  # ... the rest reachable
+    with pytest.raises(ValueError, match="inside an obstacle"):  # a centre on land still fails
+        solve_mtr(ds, (0.3, 0.0, 0.2), u_max_mps=U_MAX, obstacles=obs)

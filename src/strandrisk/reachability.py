@@ -631,8 +631,13 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
                          f"{dlon:g} x {dlat:g} deg grid; refine the grid")
     if obstacles is not None:
         obstacle = regrid_obstacles(obstacles, lat, lon)
-        j, i = np.unravel_index(np.argmin(dist_deg), dist_deg.shape)
-        if obstacle[j, i] or obstacle[target_mask].all():
+        # "Inside an obstacle" is judged on the obstacle data itself: the regridded mask
+        # grows obstacles by up to a solver cell, so on a grid coarser than the data (e.g.
+        # HYCOM's 0.08 x 0.04 deg) the solver cell of a target just off the coast is
+        # blocked although the target is in free water. Then only its free cells count.
+        ob = obstacles_dataset(obstacles, "solve_mtr")["obstacle"]
+        centre = bool(ob.sel({LON: t_lon, LAT: t_lat}, method="nearest"))
+        if centre or obstacle[target_mask].all():
             raise ValueError(f"solve_mtr: target ({t_lon}, {t_lat}) lies inside an obstacle")
         target_mask &= ~obstacle
     else:
