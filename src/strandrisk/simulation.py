@@ -413,6 +413,121 @@ def _bucket(n_sel: int, n_all: int) -> int:
     return min(b, n_all)
 
 
+def _starts(lon0, lat0, t0):
+    """Start positions (float64, 1-D) and times (datetime64[ns], one per particle), checked."""
+    lon0 = np.atleast_1d(np.asarray(lon0, dtype=np.float64))
+    lat0 = np.atleast_1d(np.asarray(lat0, dtype=np.float64))
+    if lon0.ndim != 1 or lon0.shape != lat0.shape:
+        raise ValueError(f"simulate: lon0 and lat0 must be 1-D of one length, got "
+                         f"{lon0.shape} and {lat0.shape}")
+    n = lon0.size
+    if n == 0:
+        raise ValueError("simulate: no particles (lon0 is empty)")
+    bad = ~(np.isfinite(lon0) & np.isfinite(lat0))
+    if bad.any():
+        raise ValueError(f"simulate: NaN or infinite start position for {_which(bad)}")
+    t0 = np.broadcast_to(np.asarray(t0).astype("datetime64[ns]"), (n,)).copy()
+    if np.isnat(t0).any():
+        raise ValueError(f"simulate: NaT start time for {_which(np.isnat(t0))}")
+    return lon0, lat0, t0
+
+
+def _clock(t0, dt, duration):
+    """The shared clock: dt and duration (s and ns), its origin, each particle's steps.
+
+    Returns ``dt_s, dt_ns, dur_s, dur_ns, t_ref, s0, s1``: particle ``p`` runs the steps
+    ``s0[p] <= s < s1[p]`` of a clock ticking by ``dt`` from ``t_ref`` (the earliest start).
+    """
+    n = t0.size
+    dt_s = _td_seconds(dt, "dt")
+    dur_s = _td_seconds(duration, "duration")
+    if dt_s <= 0:
+        raise ValueError(f"simulate: dt must be positive, got {dt}")
+    dt_ns = int(round(dt_s * 1e9))
+    dur_ns = int(round(dur_s * 1e9))
+    if dur_ns <= 0 or dur_ns % dt_ns:
+        raise ValueError(f"simulate: dt = {dt_s:g} s does not divide duration = {dur_s:g} s "
+                         f"(all {n} particles)")
+    n_dur = dur_ns // dt_ns
+    t_ref = t0.min()
+    off_ns = (t0 - t_ref).astype(np.int64)
+    off_grid = off_ns % dt_ns != 0
+    if off_grid.any():
+        raise ValueError(f"simulate: start time not a whole number of dt = {dt_s:g} s after the "
+                         f"earliest start {t_ref} for {_which(off_grid)}")
+    s0 = (off_ns // dt_ns).astype(np.int64)
+    s1 = s0 + n_dur
+    return dt_s, dt_ns, dur_s, dur_ns, t_ref, s0, s1
+
+
+def _source(currents, region):
+    """The windowed source of ``currents`` and the region that stops particles."""
+    # A Dataset is windowed in place; a source is asked window by window.
+    if isinstance(currents, xr.Dataset):
+        src = _DatasetSource(currents)
+        reg = _grid.Region(float(src.lon[0]), float(src.lon[-1]),
+                           float(src.lat[0]), float(src.lat[-1]))
+        if region is not None:
+            reg = _grid.as_region(region)
+    elif hasattr(currents, "hindcast"):
+        reg = _grid.as_region(region if region is not None
+                              else getattr(currents, "region", None))
+        src = _HindcastSource(currents, tuple(reg))
+    else:
+        raise ValueError("simulate: currents must be a currents Dataset or have "
+                         f"hindcast(start, end, region), got {type(currents).__name__}")
+    return src, reg
+
+
+def _controller(controller, engine, precision):
+    """The controller (`Floating` for None), whether it floats, whether numba runs it."""
+    ctrl = Floating() if controller is None else controller
+    if not all(hasattr(ctrl, a) for a in ("u_max_mps", "replan_interval", "plan", "thrust")):
+        raise ValueError(f"simulate: controller {type(ctrl).__name__} lacks u_max_mps, "
+                         "replan_interval, plan or thrust (see strandrisk.simulation.Controller)")
+    floating = isinstance(ctrl, Floating)
+    if engine == "numba" and not (floating and precision == "float64"):
+        raise ValueError("simulate: engine='numba' runs free floaters in float64 only "
+                         f"(got controller {type(ctrl).__name__}, precision {precision}); "
+                         "use engine='jax'")
+    use_numba = engine == "numba" or (engine == "auto" and floating and precision == "float64")
+    return ctrl, floating, use_numba
+
+
+def _windowing(ctrl, src, window, save_every, dt_ns):
+    """Steps per streamed window (a replan interval of a controller) and per saved row.
+
+    Returns ``k_save, n_win, n_inner, n_outer``: save every ``k_save`` steps (0: never),
+    ``n_win = n_outer * n_inner`` steps per window.
+    """
+    dt_s = dt_ns / 1e9
+    k_save = int(save_every) if save_every else 0
+    if save_every is not None and k_save <= 0:
+        raise ValueError(f"simulate: save_every must be a positive integer, got {save_every!r}")
+    if ctrl.replan_interval is not None:
+        r_s = _td_seconds(ctrl.replan_interval, "controller.replan_interval")
+        r_ns = int(round(r_s * 1e9))
+        if r_ns <= 0 or r_ns % dt_ns:
+            raise ValueError(f"simulate: dt = {dt_s:g} s does not divide the controller's "
+                             f"replan_interval = {r_s:g} s")
+        n_win = r_ns // dt_ns
+        if k_save and n_win % k_save:
+            raise ValueError(f"simulate: save_every = {k_save} does not divide the "
+                             f"{n_win} steps between replans")
+    else:
+        if window is None and isinstance(src, _DatasetSource):
+            window = DEFAULT_WINDOW
+            if src.times.size > 1:
+                window = max(window, 6 * np.median(np.diff(src.times)))
+        elif window is None:
+            window = DEFAULT_SOURCE_WINDOW
+        n_win = max(int(round(_td_seconds(window, "window") * 1e9)) // dt_ns, 1)
+        if k_save:
+            n_win = -(-n_win // k_save) * k_save
+    n_inner, n_outer = (k_save, n_win // k_save) if k_save else (n_win, 1)
+    return k_save, n_win, n_inner, n_outer
+
+
 def simulate(currents, lon0, lat0, t0, *, duration, dt=DEFAULT_DT,
              obstacles=None, region=None, target=None, controller=None,
              method: str = "rk4", save_every: int | None = None,
@@ -498,90 +613,15 @@ def simulate(currents, lon0, lat0, t0, *, duration, dt=DEFAULT_DT,
         raise ValueError(f"simulate: engine must be one of {_ENGINES}, got {engine!r}")
     if on_obstacle not in ("raise", "report"):
         raise ValueError(f"simulate: on_obstacle must be 'raise' or 'report', got {on_obstacle!r}")
-    lon0 = np.atleast_1d(np.asarray(lon0, dtype=np.float64))
-    lat0 = np.atleast_1d(np.asarray(lat0, dtype=np.float64))
-    if lon0.ndim != 1 or lon0.shape != lat0.shape:
-        raise ValueError(f"simulate: lon0 and lat0 must be 1-D of one length, got "
-                         f"{lon0.shape} and {lat0.shape}")
+    lon0, lat0, t0 = _starts(lon0, lat0, t0)
     n = lon0.size
-    if n == 0:
-        raise ValueError("simulate: no particles (lon0 is empty)")
-    bad = ~(np.isfinite(lon0) & np.isfinite(lat0))
-    if bad.any():
-        raise ValueError(f"simulate: NaN or infinite start position for {_which(bad)}")
-    t0 = np.broadcast_to(np.asarray(t0).astype("datetime64[ns]"), (n,)).copy()
-    if np.isnat(t0).any():
-        raise ValueError(f"simulate: NaT start time for {_which(np.isnat(t0))}")
-    dt_s = _td_seconds(dt, "dt")
-    dur_s = _td_seconds(duration, "duration")
-    if dt_s <= 0:
-        raise ValueError(f"simulate: dt must be positive, got {dt}")
-    dt_ns = int(round(dt_s * 1e9))
-    dur_ns = int(round(dur_s * 1e9))
-    if dur_ns <= 0 or dur_ns % dt_ns:
-        raise ValueError(f"simulate: dt = {dt_s:g} s does not divide duration = {dur_s:g} s "
-                         f"(all {n} particles)")
-    n_dur = dur_ns // dt_ns
-    t_ref = t0.min()
-    off_ns = (t0 - t_ref).astype(np.int64)
-    off_grid = off_ns % dt_ns != 0
-    if off_grid.any():
-        raise ValueError(f"simulate: start time not a whole number of dt = {dt_s:g} s after the "
-                         f"earliest start {t_ref} for {_which(off_grid)}")
-    s0 = (off_ns // dt_ns).astype(np.int64)
-    s1 = s0 + n_dur
+    dt_s, dt_ns, dur_s, dur_ns, t_ref, s0, s1 = _clock(t0, dt, duration)
     n_total = int(s1.max())
 
-    # Currents: a Dataset is windowed in place; a source is asked window by window.
-    if isinstance(currents, xr.Dataset):
-        src = _DatasetSource(currents)
-        reg = _grid.Region(float(src.lon[0]), float(src.lon[-1]),
-                           float(src.lat[0]), float(src.lat[-1]))
-        if region is not None:
-            reg = _grid.as_region(region)
-    elif hasattr(currents, "hindcast"):
-        reg = _grid.as_region(region if region is not None
-                              else getattr(currents, "region", None))
-        src = _HindcastSource(currents, tuple(reg))
-    else:
-        raise ValueError("simulate: currents must be a currents Dataset or have "
-                         f"hindcast(start, end, region), got {type(currents).__name__}")
+    src, reg = _source(currents, region)
 
-    # Controller and windows.
-    ctrl = Floating() if controller is None else controller
-    if not all(hasattr(ctrl, a) for a in ("u_max_mps", "replan_interval", "plan", "thrust")):
-        raise ValueError(f"simulate: controller {type(ctrl).__name__} lacks u_max_mps, "
-                         "replan_interval, plan or thrust (see strandrisk.simulation.Controller)")
-    floating = isinstance(ctrl, Floating)
-    if engine == "numba" and not (floating and precision == "float64"):
-        raise ValueError("simulate: engine='numba' runs free floaters in float64 only "
-                         f"(got controller {type(ctrl).__name__}, precision {precision}); "
-                         "use engine='jax'")
-    use_numba = engine == "numba" or (engine == "auto" and floating and precision == "float64")
-    k_save = int(save_every) if save_every else 0
-    if save_every is not None and k_save <= 0:
-        raise ValueError(f"simulate: save_every must be a positive integer, got {save_every!r}")
-    if ctrl.replan_interval is not None:
-        r_s = _td_seconds(ctrl.replan_interval, "controller.replan_interval")
-        r_ns = int(round(r_s * 1e9))
-        if r_ns <= 0 or r_ns % dt_ns:
-            raise ValueError(f"simulate: dt = {dt_s:g} s does not divide the controller's "
-                             f"replan_interval = {r_s:g} s")
-        n_win = r_ns // dt_ns
-        if k_save and n_win % k_save:
-            raise ValueError(f"simulate: save_every = {k_save} does not divide the "
-                             f"{n_win} steps between replans")
-    else:
-        if window is None and isinstance(src, _DatasetSource):
-            window = DEFAULT_WINDOW
-            if src.times.size > 1:
-                window = max(window, 6 * np.median(np.diff(src.times)))
-        elif window is None:
-            window = DEFAULT_SOURCE_WINDOW
-        n_win = max(int(round(_td_seconds(window, "window") * 1e9)) // dt_ns, 1)
-        if k_save:
-            n_win = -(-n_win // k_save) * k_save
-    n_inner, n_outer = (k_save, n_win // k_save) if k_save else (n_win, 1)
+    ctrl, floating, use_numba = _controller(controller, engine, precision)
+    k_save, n_win, n_inner, n_outer = _windowing(ctrl, src, window, save_every, dt_ns)
     t_end = t_ref + np.timedelta64(n_total * dt_ns, "ns")
 
     # The field grid (for a source: from its first window).
