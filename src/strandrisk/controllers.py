@@ -120,9 +120,16 @@ def switch_thrust(dm: DistanceMap, switch_km, u_max_mps, lon, lat, ux, uy):
 
 
 class HJParams(NamedTuple):
-    """Arrays an HJ controller's feedback law needs (fixed shapes per box)."""
+    """Arrays an HJ controller's feedback law needs (fixed shapes per box).
+
+    ``plan`` steers until ``switch_s`` (seconds since the run's ``t_ref``), ``next_plan``
+    (the forecast issued then) from it on: a forecast issued inside a planning window
+    takes over at its issue time, inside the compiled loop.
+    """
 
     plan: object  # strandrisk.reachability.Plan
+    next_plan: object  # the same shapes; == plan when nothing is issued in the window
+    switch_s: jnp.ndarray  # scalar; +inf: no switch
     distance: DistanceMap
     switch_km: jnp.ndarray  # scalar; <= 0 disables the switch
     u_max_mps: jnp.ndarray  # scalar
@@ -185,6 +192,25 @@ class SolveCache:
         return self._solutions[key]
 
 
+def issue_spacing(source) -> np.timedelta64:
+    """The shortest spacing of ``source``'s forecast issues, whole hours, at most a day.
+
+    From its ``issue_every`` or its ``issue_times``; a day (the paper's daily 00 UTC
+    forecasts) when it states neither.
+    """
+    day = np.timedelta64(24, "h")
+    every = getattr(source, "issue_every", None)
+    if every is None:
+        times = getattr(source, "issue_times", None)
+        times = times() if callable(times) else times
+        if times is not None and len(times) > 1:
+            every = np.min(np.diff(np.asarray(times, "datetime64[s]")))
+    if every is None:
+        return day
+    hours = int(np.timedelta64(every, "s") // np.timedelta64(1, "h"))
+    return min(day, np.timedelta64(max(hours, 1), "h"))
+
+
 def latest_issue_time(t: np.datetime64) -> np.datetime64:
     """The most recent daily 00 UTC forecast issue time at or before ``t``."""
     return np.datetime64(t, "D").astype("datetime64[s]")
@@ -202,30 +228,44 @@ class HJController:
         The box's obstacle distance map (used only with the switch).
     """
 
-    #: The simulator asks every hour; a new plan is made only when a new forecast has
-    #: been issued since the last one, so replanning follows the daily 00 UTC issues
-    #: whatever the mission's start hour (the paper replans as each forecast arrives).
-    replan_interval = np.timedelta64(1, "h")
-
     def __init__(self, spec: ControllerSpec, cache: SolveCache, distance: DistanceMap):
         self.spec, self.cache, self.distance = spec, cache, distance
         self.u_max_mps = cache.u_max_mps
         self.name = spec.name
-        self._last = None  # (issue time, t_ref, params)
+        #: Planning windows of the source's shortest issue spacing (at most a day), so a
+        #: window holds at most one new issue; its plan switches to that forecast at its
+        #: issue time (`HJParams`): the paper replans as each forecast arrives, whatever
+        #: the mission's start hour. (Hourly windows did the same with 24x the windows:
+        #: ~0.4 s more per controller and mission, `benchmarks/bench_benchmark.py`.)
+        self.replan_interval = issue_spacing(cache.source)
+        self._plans: dict = {}  # (issue time, t_ref) -> Plan
 
-    def plan(self, t, t_ref):
-        """Solve (or reuse) HJ-MTR on the forecast issued most recently at or before ``t``."""
+    def _plan_of(self, issued, t_ref):
         from .reachability import plan_from_solution
 
+        key = (issued, np.datetime64(t_ref, "s"))
+        if key not in self._plans:
+            sol = self.cache.solution(issued, self.spec.use_obstacles,
+                                      self.spec.disturbance_mps)
+            self._plans[key] = plan_from_solution(sol, t_ref)
+        return self._plans[key]
+
+    def plan(self, t, t_ref):
+        """Plans for the window from ``t``: the forecast issued last at or before ``t``,
+        and the one issued inside the window (if any) from its issue time on.
+        """
         issued = self.cache.latest_issue(t)
-        if self._last is not None and self._last[:2] == (issued, np.datetime64(t_ref, "s")):
-            return self._last[2]
-        sol = self.cache.solution(issued, self.spec.use_obstacles, self.spec.disturbance_mps)
+        later = self.cache.latest_issue(np.datetime64(t, "s") + self.replan_interval
+                                        - np.timedelta64(1, "s"))
+        plan = self._plan_of(issued, t_ref)
+        if later > issued:
+            next_plan = self._plan_of(later, t_ref)
+            switch_s = float((later - np.datetime64(t_ref, "s")) / np.timedelta64(1, "s"))
+        else:
+            next_plan, switch_s = plan, np.inf
         switch = self.spec.switch_km if self.spec.switch_km is not None else -1.0
-        params = HJParams(plan_from_solution(sol, t_ref), self.distance,
-                          jnp.float32(switch), jnp.float32(self.u_max_mps))
-        self._last = (issued, np.datetime64(t_ref, "s"), params)
-        return params
+        return HJParams(plan, next_plan, jnp.float32(switch_s), self.distance,
+                        jnp.float32(switch), jnp.float32(self.u_max_mps))
 
     @staticmethod
     def thrust(params: HJParams, lon, lat, t_s):
@@ -233,6 +273,9 @@ class HJController:
         from .reachability import policy_thrust
 
         ux, uy = policy_thrust(params.plan, lon, lat, t_s)
+        nx, ny = policy_thrust(params.next_plan, lon, lat, t_s)
+        later = t_s >= params.switch_s
+        ux, uy = jnp.where(later, nx, ux), jnp.where(later, ny, uy)
         return switch_thrust(params.distance, params.switch_km, params.u_max_mps,
                              lon, lat, ux, uy)
 
