@@ -247,3 +247,33 @@ def test_mission_period_is_cut_to_the_source_coverage(small_world):
     long = MissionSettings(**{**SETTINGS.__dict__, "horizon_h": 96.0})
     with pytest.raises(ValueError, match="too short for missions of 96 h"):
         clip_period(long, source)
+
+
+def test_hj_controller_switches_to_the_new_forecast_at_its_issue_time(small_world):
+    # A day-long planning window from 06 UTC holds the next day's 00 UTC issue: its plan
+    # takes over at exactly that time inside the window, as an hourly replan would.
+    import jax.numpy as jnp
+
+    from strandrisk.reachability import policy_thrust
+
+    source, obstacles, missions = small_world
+    m = bm.mission_rows(missions)[0]
+    box = (m["box_lon_min"], m["box_lon_max"], m["box_lat_min"], m["box_lat_max"])
+    target = (m["target_lon"], m["target_lat"], m["target_radius_deg"])
+    cache = ctl.SolveCache(source, box, target, obstacles, u_max_mps=0.1)
+    ctrl = ctl.HJController(ctl.controller_spec("MTR"), cache, ctl.distance_map(obstacles))
+    assert ctrl.replan_interval == np.timedelta64(24, "h")  # the source issues daily
+    t_ref = np.datetime64("2022-01-02T06", "s")
+    p = ctrl.plan(t_ref, t_ref)
+    assert float(p.switch_s) == 18 * 3600.0  # 2022-01-03T00
+    lon = jnp.array([m["start_lon"]] * 2)
+    lat = jnp.array([m["start_lat"]] * 2)
+    t_s = jnp.array([18 * 3600.0 - 600.0, 18 * 3600.0])
+    ux, uy = ctl.HJController.thrust(p, lon, lat, t_s)
+    for k, plan in enumerate((p.plan, p.next_plan)):
+        ex, ey = policy_thrust(plan, lon[k:k + 1], lat[k:k + 1], t_s[k:k + 1])
+        assert (float(ux[k]), float(uy[k])) == (float(ex[0]), float(ey[0]))
+    assert float(jnp.hypot(ux[0] - ux[1], uy[0] - uy[1])) > 0  # two different forecasts
+    # A window that holds no new issue keeps one plan.
+    q = ctrl.plan(np.datetime64("2022-01-03T00", "s"), t_ref)
+    assert np.isinf(float(q.switch_s))
