@@ -734,15 +734,18 @@ def simulate(currents, lon0, lat0, t0, *, duration, dt=DEFAULT_DT,
             k_save, ys)
         save_part(part, s_w, st, (ys[0], ys[1]), np.ones(part.size, bool))
 
-    def run_numba(sel, s_w, packed, tk, tw):
-        """The window in `strandrisk.drift` (GIL released: halves on two threads)."""
-        if threads == 2 and sel.size >= _SPLIT_AT:
+    def in_halves(run, sel, *args):
+        """``run(part, *args)`` on ``sel``; with ``threads=2`` and a large batch of free
+        floaters, on two halves in two threads (numba releases the GIL, and XLA's CPU
+        gather runs on one core).
+        """
+        if floating and threads == 2 and sel.size >= _SPLIT_AT:
             halves = np.array_split(sel, 2)
-            other = workers.submit(run_numba_part, halves[1], s_w, packed, tk, tw)
-            run_numba_part(halves[0], s_w, packed, tk, tw)
+            other = workers.submit(run, halves[1], *args)
+            run(halves[0], *args)
             other.result()
         else:
-            run_numba_part(sel, s_w, packed, tk, tw)
+            run(sel, *args)
 
     # Windows some particle's run overlaps; the next one is read and packed in a
     # thread while the current one runs.
@@ -788,7 +791,7 @@ def simulate(currents, lon0, lat0, t0, *, duration, dt=DEFAULT_DT,
                 pool.shutdown(wait=True, cancel_futures=True)
                 raise
             if use_numba:
-                run_numba(sel, s_w, packed, tk, tw)
+                in_halves(run_numba_part, sel, s_w, packed, tk, tw)
                 continue
             cap_t = max(cap_t, packed.shape[0])
             if packed.shape[0] < cap_t:  # fixed shapes: pad with unused copies
@@ -827,14 +830,7 @@ def simulate(currents, lon0, lat0, t0, *, duration, dt=DEFAULT_DT,
                     track_distance=has_dist)
                 save_part(part, s_w, dict(zip(_STATE, new[:8], strict=True)), ys, ~pad_mask)
 
-            if floating and threads == 2 and sel.size >= _SPLIT_AT:
-                # Two halves on two threads (XLA's CPU gather runs on one core).
-                halves = np.array_split(sel, 2)
-                other = workers.submit(run_part, halves[1])
-                run_part(halves[0])
-                other.result()
-            else:
-                run_part(sel)
+            in_halves(run_part, sel)
 
     pool.shutdown(wait=True, cancel_futures=True)
     workers.shutdown(wait=True)
