@@ -45,7 +45,9 @@ def pack_corners(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Pack ``u, v`` of shape (time >= 2, lat, lon) into the (time - 1, lat * lon, 16) layout.
 
     The last row and column repeat the edge (their ``i+1``/``j+1`` corners do not
-    exist), which with weights clamped to [0, 1] is constant extrapolation.
+    exist), which with weights clamped to [0, 1] is constant extrapolation. The plain
+    NumPy statement of the layout: `strandrisk.simulation.simulate` builds it with the
+    compiled `strandrisk.drift.pack_window` (10x faster), tested equal to this.
     """
     out = []
     for f in (u, v):
