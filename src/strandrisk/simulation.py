@@ -64,7 +64,7 @@ Engines
 Free floaters in float64 run by default (``engine="auto"``) through the compiled loop
 of `strandrisk.drift` (Numba: blocks of particles, steps inside, no per-step
 dispatch), the same arithmetic as the JAX loop to rounding and about 2x faster; the
-stranding study's 10,000 floaters for 90 days take ~11 s on one core
+stranding study's 10,000 floaters for 90 days take 8.4-9.2 s on one core
 (benchmarks/bench_drift.py). Controlled vessels, and ``engine="jax"``, use the JAX
 loop below, which takes any JAX-traceable controller.
 
@@ -581,7 +581,7 @@ def simulate(currents, lon0, lat0, t0, *, duration, dt=DEFAULT_DT,
         (helps on an idle multi-core machine, hurts on a loaded one).
     engine : {"auto", "jax", "numba"}
         "numba" runs free floaters in float64 through the compiled loop of
-        `strandrisk.drift` (the same arithmetic, ~4x faster); "jax" the vectorised JAX
+        `strandrisk.drift` (the same arithmetic, ~2x faster); "jax" the vectorised JAX
         loop that also carries controllers. "auto" (default): numba for free floaters
         in float64, jax otherwise.
     progress : bool
