@@ -30,7 +30,7 @@ def test_presets_match_notebooks():
 
 
 @pytest.mark.skipif(not NOTEBOOKS, reason="no numbered notebook yet")
-def test_smoke_pipeline_offline(tmp_path, monkeypatch):
+def test_smoke_pipeline_offline(tmp_path, monkeypatch, capfd):
     # Networking made impossible: any HTTP(S) client goes to a closed port.
     for var in ("http_proxy", "https_proxy", "HTTP_PROXY", "HTTPS_PROXY"):
         monkeypatch.setenv(var, "http://127.0.0.1:9")
@@ -42,3 +42,6 @@ def test_smoke_pipeline_offline(tmp_path, monkeypatch):
     # every notebook produced at least one figure or table
     assert made == {nb.name for nb in NOTEBOOKS}
     assert manifest.is_file()
+    # the kernels' own output too (they inherit the file descriptors): no TCP warning
+    out, err = capfd.readouterr()
+    assert "Kernel is running over TCP" not in out + err

@@ -130,3 +130,44 @@ def test_cli_benchmark_refuses_a_store_of_another_preset(tmp_path, capsys):
     err = capsys.readouterr().err
     assert rc == 1 and err.count("\n") == 1
     assert err.startswith("strandrisk benchmark: ") and "different preset" in err
+
+
+TCP_WARNING = "Kernel is running over TCP without encryption"
+#: A cell that writes down how its own kernel is connected.
+WHERE_AM_I = ("import json\nfrom pathlib import Path\n"
+              "from ipykernel.kernelapp import IPKernelApp\n"
+              "app = IPKernelApp.instance()\n"
+              "Path(figures_dir, 'kernel.json').write_text(json.dumps(\n"
+              "    {'transport': app.transport, 'ip': app.ip,\n"
+              "     'connection_file': app.abs_connection_file}))\n")
+
+
+def test_kernels_run_over_private_ipc_without_the_tcp_warning(project, capfd):
+    nbs = project / "notebooks"
+    params = 'figures_dir = "."\nresults_dir = "."\npreset = "x"\nn_points = 1\n'
+    _notebook(nbs / "01_first.ipynb", params, WHERE_AM_I)
+    figs = project / "figures"
+    pipeline.run_pipeline("smoke", figures_dir=figs, notebooks_dir=nbs, only=["01"],
+                          progress=False, kernel_name="python3")
+    out, err = capfd.readouterr()  # file descriptors: the kernel process's output too
+    assert TCP_WARNING not in out + err
+    seen = json.loads((figs / "kernel.json").read_text())
+    assert seen["transport"] == "ipc"
+    folder = Path(seen["connection_file"]).parent
+    assert Path(seen["ip"]).parent == folder and folder.name.startswith("strandrisk-kernel-")
+    assert not folder.exists(), "the private socket folder is removed after the notebook"
+    assert not list(nbs.glob("kernel-ipc*")), "no sockets beside the notebooks"
+
+
+def test_tcp_kernel_prints_the_warning_the_pipeline_avoids(project, capfd):
+    # The control of the test above: papermill's default kernel (TCP) does print it.
+    import papermill
+
+    nbs = project / "notebooks"
+    _notebook(nbs / "01_first.ipynb", 'figures_dir = "."\n', WHERE_AM_I)
+    papermill.execute_notebook(str(nbs / "01_first.ipynb"), str(project / "out.ipynb"),
+                               parameters={"figures_dir": str(project)},
+                               kernel_name="python3", progress_bar=False)
+    out, err = capfd.readouterr()
+    assert json.loads((project / "kernel.json").read_text())["transport"] == "tcp"
+    assert TCP_WARNING in out + err

@@ -7,6 +7,10 @@ that no notebook declares is an error before anything runs, as are an unknown pr
 and a notebook without a ``parameters`` cell. Executed copies go to
 ``figures/notebooks/`` (never in place) and ``figures/MANIFEST.md`` lists every figure
 and table with the notebook, preset, time and git commit that made it.
+
+Kernels run over local IPC sockets (`LocalKernelManager`), not TCP: nothing listens on
+a port, and ipykernel has no reason for its "running over TCP without encryption"
+warning at the start of every notebook.
 """
 
 from __future__ import annotations
@@ -17,14 +21,18 @@ import json
 import os
 import platform
 import re
+import shutil
 import subprocess
 import sys
+import tempfile
 import time
+import weakref
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
 
 import yaml
+from jupyter_client import AsyncKernelManager
 
 from .paths import FIGURES_DIR, NOTEBOOKS_DIR, ROOT
 
@@ -187,6 +195,49 @@ def _kernel_name() -> str:
     return "strandrisk" if "strandrisk" in KernelSpecManager().find_kernel_specs() else "python3"
 
 
+#: Longest folder for the sockets: a Unix socket path has at most 107 bytes on Linux.
+_MAX_SOCKET_DIR = 64
+
+
+class LocalKernelManager(AsyncKernelManager):
+    """A kernel manager whose kernel talks over IPC sockets in a private temporary folder.
+
+    The connection file and the ``kernel-ipc-N`` sockets live in one folder made by
+    `tempfile.mkdtemp` (mode 0700, so only this user can connect); the folder is removed
+    when the kernel's resources are cleaned up (nbclient does so after every notebook)
+    or, at the latest, when the manager is garbage collected or the interpreter exits.
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        base = tempfile.gettempdir()
+        if len(base) > _MAX_SOCKET_DIR:  # a long $TMPDIR would overflow the socket path
+            base = "/tmp"
+        self.socket_dir = tempfile.mkdtemp(prefix="strandrisk-kernel-", dir=base)
+        self._remove_dir = weakref.finalize(self, shutil.rmtree, self.socket_dir, True)
+        self.transport = "ipc"
+        self.connection_file = os.path.join(self.socket_dir, "kernel.json")
+        self.ip = os.path.join(self.socket_dir, "kernel-ipc")
+
+    async def _async_cleanup_resources(self, restart: bool = False) -> None:
+        await super()._async_cleanup_resources(restart=restart)
+        if not restart:
+            self._remove_dir()
+
+    cleanup_resources = _async_cleanup_resources
+
+    async def _async_interrupt_kernel(self) -> None:
+        # jupyter_client sends SIGINT before every shutdown request. nbclient shuts the
+        # kernel down right after the last reply, when it is idle or still inside that
+        # reply's handler; in the latter case (a race that IPC's fast round trip makes
+        # likely) ipykernel prints "KeyboardInterrupt caught in kernel". A kernel
+        # that is really busy ignores nothing: the shutdown escalates to SIGTERM.
+        if not self.shutting_down:
+            await super()._async_interrupt_kernel()
+
+    interrupt_kernel = _async_interrupt_kernel
+
+
 def _failure_message(notebook: Path, err: Exception) -> str:
     cell = getattr(err, "exec_count", None)
     ename = getattr(err, "ename", type(err).__name__)
@@ -267,7 +318,7 @@ def run_pipeline(preset: str = "default", *, figures_dir: Path = FIGURES_DIR,
             papermill.execute_notebook(
                 str(run.notebook), str(executed_dir / run.notebook.name), parameters=params,
                 kernel_name=kernel, cwd=str(run.notebook.parent), progress_bar=False,
-                log_output=False,
+                log_output=False, kernel_manager_class=LocalKernelManager,
             )
         except papermill.PapermillExecutionError as err:
             raise PipelineError(_failure_message(run.notebook, err)) from None
