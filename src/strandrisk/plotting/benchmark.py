@@ -5,9 +5,11 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from matplotlib.patches import Patch
 
 from ..controllers import CONTROLLERS
 from ..grid import PAPER_REGION, Region
+from .legends import figure_legend, legend_beside
 
 #: One colour per controller, stable across figures.
 CONTROLLER_COLOURS = dict(zip(CONTROLLERS, ("tab:green", "tab:olive", "tab:cyan",
@@ -42,7 +44,7 @@ def plot_missions(missions, obstacles, *, region=PAPER_REGION, ax=None, title=No
                transform=pc, label="start", zorder=3)
     ax.scatter(missions.target_lon, missions.target_lat, s=14, marker="*",
                color="tab:red", transform=pc, label="target", zorder=3)
-    ax.legend(loc="lower left", fontsize=8)
+    legend_beside(ax)
     return ax
 
 
@@ -74,13 +76,17 @@ def plot_mission_trajectories(flown: dict, mission: dict, obstacles, *, ax=None,
                 lw=1.2, transform=pc, label=f"{name}: {meaning}", zorder=4)
         ax.plot(r["end_lon"], r["end_lat"], marker="x" if meaning == "stranded" else ".",
                 color=CONTROLLER_COLOURS.get(name, "k"), ms=7, transform=pc, zorder=6)
-    ax.legend(loc="lower left", fontsize=7)
+    legend_beside(ax, fontsize=7)
     return ax
 
 
 def plot_outcome_maps(results: pd.DataFrame, missions, obstacles, *, region=PAPER_REGION,
                       controllers=None, ncols: int = 3):
-    """One map per controller: each mission's start coloured by its outcome."""
+    """One map per controller: each mission's start coloured by its outcome.
+
+    The counts go in each panel's title and the colours in one legend below the
+    panels: a legend inside a map covers islands and missions.
+    """
     from cartopy import crs as ccrs
 
     from .maps import plot_obstacles
@@ -94,30 +100,41 @@ def plot_outcome_maps(results: pd.DataFrame, missions, obstacles, *, region=PAPE
         _map(region, ax, name)
         plot_obstacles(ax, obstacles)
         sub = results[results.controller == name].set_index("mission").join(starts)
+        counts = []
         for outcome, colour in OUTCOME_COLOURS.items():
             pts = sub[sub.outcome == outcome]
             ax.scatter(pts.start_lon, pts.start_lat, s=8, color=colour,
-                       transform=ccrs.PlateCarree(), label=f"{outcome} ({len(pts)})",
-                       zorder=3)
-        ax.legend(loc="lower left", fontsize=6)
+                       transform=ccrs.PlateCarree(), zorder=3)
+            counts.append(f"{len(pts)} {outcome.replace('_', ' ')}")
+        ax.set_title(f"{name}: {', '.join(counts)}", fontsize=9)
     fig.tight_layout()
+    handles = [plt.Line2D([], [], ls="", marker="o", ms=5, color=c)
+               for c in OUTCOME_COLOURS.values()]
+    labels = [f"start of a mission ending {o.replace('_', ' ')}" for o in OUTCOME_COLOURS]
+    figure_legend(fig, handles, labels)
     return fig
 
 
 def plot_rates(table: pd.DataFrame, *, ax=None):
-    """Bar chart of stranding and success rates with Wilson intervals and the paper's."""
+    """Bar chart of stranding and success rates with Wilson intervals and the paper's.
+
+    One legend, to the right of the success panel (the two panels share it).
+    """
     if ax is None:
-        _, ax = plt.subplots(1, 2, figsize=(10, 3.6))
+        _, ax = plt.subplots(1, 2, figsize=(11, 3.6))
     names = list(table.index)
     x = np.arange(len(names))
     for a, key, label in ((ax[0], "stranded", "stranded (%)"), (ax[1], "success", "success (%)")):
         v = table[f"{key}_pct"].to_numpy()
         err = np.vstack([v - table[f"{key}_lo_pct"], table[f"{key}_hi_pct"] - v])
-        a.bar(x - 0.2, v, 0.4, yerr=err, capsize=3, label="strandrisk (measured)",
+        a.bar(x - 0.2, v, 0.4, yerr=err, capsize=3,
               color=[CONTROLLER_COLOURS.get(n, "k") for n in names])
         a.bar(x + 0.2, table[f"paper_{key}_pct"], 0.4, color="none", edgecolor="k",
-              hatch="//", label="paper (Table I)")
+              hatch="//")
         a.set_xticks(x, names, rotation=30, ha="right", fontsize=8)
         a.set_ylabel(label)
-        a.legend(fontsize=7)
+    # proxies: the measured bars are coloured by controller, the legend shows the kind
+    handles = [Patch(facecolor="0.6"), Patch(facecolor="none", edgecolor="k", hatch="//")]
+    legend_beside(ax[1], handles, ["strandrisk (measured),\n95 % Wilson interval",
+                                   "paper (Table I)"], fontsize=7)
     return ax

@@ -7,6 +7,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
+from .legends import legend_beside
 from .maps import PLATE, map_axes, plot_obstacles
 
 _COLOURS = {"stranded": "#c0392b", "left_region": "#2e86c1", "adrift": "0.6"}
@@ -15,7 +16,7 @@ _COLOURS = {"stranded": "#c0392b", "left_region": "#2e86c1", "adrift": "0.6"}
 def plot_shares(summary: pd.DataFrame, ax=None, *, title=None):
     """Bars of the stranded / left-region shares with 95 % intervals, paper's as markers."""
     if ax is None:
-        _, ax = plt.subplots(figsize=(6.5, 4.0))
+        _, ax = plt.subplots(figsize=(8.0, 4.0))
     sub = summary[summary.outcome != "adrift"].reset_index(drop=True)
     x = np.arange(len(sub))
     cols = [_COLOURS[o] for o in sub.outcome]
@@ -26,7 +27,7 @@ def plot_shares(summary: pd.DataFrame, ax=None, *, title=None):
     ax.set_xticks(x, [f"{o.replace('_', ' ')}\n{d} days" for o, d in
                       zip(sub.outcome, sub.duration_days, strict=True)])
     ax.set_ylabel("share of floaters [%]")
-    ax.legend(fontsize=8)
+    legend_beside(ax)
     if title:
         ax.set_title(title, fontsize=10)
     return ax
@@ -72,7 +73,7 @@ def plot_drift_before_stranding(drift: pd.DataFrame, axes=None):
     axes[0].hist(drift.path_km, bins=bins, alpha=0.5, label="along the path")
     axes[0].set_xlabel("distance drifted before stranding [km]")
     axes[0].set_ylabel("floaters")
-    axes[0].legend(fontsize=8)
+    legend_beside(axes[0], side="above")
     axes[1].hist(drift.days_to_strand, bins=25, color=_COLOURS["stranded"], alpha=0.7)
     axes[1].set_xlabel("days from start to stranding")
     return axes

@@ -9,6 +9,7 @@ from scipy import signal
 
 from ..ocean_calibration import TARGETS
 from ..tides import OMEGA_K1, OMEGA_M2
+from .legends import legend_beside
 from .maps import PLATE, map_axes
 
 
@@ -52,7 +53,7 @@ def truth_forecast_maps(truth, forecast, time, *, vmax: float = 0.8, figsize=(15
 def speed_histogram(speeds, *, ax=None, max_speed=None, bins=120):
     """Histogram (log count) of current speeds with the paper's ~1.4 m/s marked."""
     if ax is None:
-        _, ax = plt.subplots(figsize=(6, 4))
+        _, ax = plt.subplots(figsize=(8.5, 4), layout="constrained")
     ax.hist(np.ravel(speeds), bins=bins, range=(0, 2.0), log=True, color="tab:blue")
     paper, lo, hi = TARGETS["max_speed"][:3]
     ax.axvspan(lo, hi, color="0.85", zorder=0, label=f"target band of the maximum {lo}-{hi}")
@@ -61,7 +62,7 @@ def speed_histogram(speeds, *, ax=None, max_speed=None, bins=120):
         ax.axvline(max_speed, color="tab:red", label=f"synthetic maximum {max_speed:.2f} m/s")
     ax.set_xlabel("current speed [m/s]")
     ax.set_ylabel("cells x hours")
-    ax.legend(fontsize=8)
+    legend_beside(ax)
     return ax
 
 
@@ -78,21 +79,21 @@ def skill_by_lead(skill, *, axes=None):
     ax.axhspan(r_lo, r_hi, color="0.9", zorder=0, label="target band")
     ax.axhline(r_paper, color="k", ls="--", label=f"paper {r_paper} m/s (mean)")
     ax.set(xlabel="lead time [h]", ylabel="RMSE of the vector difference [m/s]")
-    ax.legend(fontsize=8)
+    legend_beside(ax, side="above")
     c_paper, c_lo, c_hi = TARGETS["vector_correlation_71h"][:3]
     ax = axes[1]
     ax.plot(lead, skill["vector_correlation"], color="tab:green", label="synthetic")
     ax.errorbar([71], [c_paper], yerr=[[c_paper - c_lo], [c_hi - c_paper]], fmt="ko",
                 capsize=4, label=f"paper {c_paper} at 71 h (target band)")
     ax.set(xlabel="lead time [h]", ylabel="vector correlation (Crosby 1993, 0..2)", ylim=(0, 2))
-    ax.legend(fontsize=8)
+    legend_beside(ax, side="above", ncol=1)
     return axes
 
 
 def tidal_spectrum(truth_point, forecast_point=None, *, ax=None):
     """Power spectral density of u and v at one cell, M2 and K1 marked."""
     if ax is None:
-        _, ax = plt.subplots(figsize=(7, 4))
+        _, ax = plt.subplots(figsize=(8.5, 4), layout="constrained")
     for ds, colour, name in ((truth_point, "tab:blue", "truth"),
                              (forecast_point, "tab:orange", "forecast")):
         if ds is None:
@@ -108,7 +109,9 @@ def tidal_spectrum(truth_point, forecast_point=None, *, ax=None):
     for omega, name in ((OMEGA_M2, "M2"), (OMEGA_K1, "K1")):
         cpd = omega / (2 * np.pi) * 86400.0
         ax.axvline(cpd, color="0.4", ls=":")
-        ax.text(cpd, ax.get_ylim()[1], name, ha="center", va="bottom", fontsize=8)
+        # inside the top edge: above it the name ran into the axes title
+        ax.text(cpd, 0.98, f" {name}", ha="left", va="top", fontsize=8,
+                transform=ax.get_xaxis_transform())
     ax.set(xlabel="frequency [cycles per day]", ylabel="PSD(u) + PSD(v) [(m/s)^2 per cph]")
-    ax.legend(fontsize=8)
+    legend_beside(ax)
     return ax

@@ -1,0 +1,84 @@
+"""Legends that hide no data: every legend of the package sits outside its axes.
+
+A legend inside the axes ("best" included) covers whatever happens to be there at some
+preset or data set: an island, a mission, a bar's interval. `legend_beside` puts it to
+the right of the axes, `figure_legend` below a grid of panels; `overlaps` is the check
+the tests run on the rendered figure.
+"""
+
+from __future__ import annotations
+
+from matplotlib.transforms import Bbox
+
+
+#: Where `legend_beside` anchors a legend: to the right (top-aligned) or above the axes.
+_SIDES = {"right": {"loc": "upper left", "bbox_to_anchor": (1.02, 1.0)},
+          "above": {"loc": "lower left", "bbox_to_anchor": (0.0, 1.02), "ncol": 2}}
+
+
+def legend_beside(ax, handles=None, labels=None, *, side="right", **kwargs):
+    """A legend outside the data area of ``ax``: to its right, or above it.
+
+    ``side="above"`` is for axes without a title (the figure's ``suptitle`` says what
+    it shows). Save with ``bbox_inches="tight"`` or lay the figure out with
+    ``tight_layout`` / ``layout="constrained"`` (both reserve the legend's room).
+    """
+    if side not in _SIDES:
+        raise ValueError(f"legend_beside: side must be one of {sorted(_SIDES)}, not {side!r}")
+    kw = _SIDES[side] | {"borderaxespad": 0.0, "fontsize": 8} | kwargs
+    if handles is None:
+        return ax.legend(**kw)
+    return ax.legend(handles, labels, **kw)
+
+
+def figure_legend(fig, handles, labels, *, ncol=None, **kwargs):
+    """One legend centred below all the panels of ``fig``.
+
+    Call after the layout (``tight_layout``): it is anchored to the lowest panel's
+    bottom edge, below its tick labels, and ``bbox_inches="tight"`` keeps it.
+    """
+    renderer = fig.canvas.get_renderer()
+    inv = fig.transFigure.inverted()
+    bottom = min(inv.transform(ax.get_tightbbox(renderer).p0)[1] for ax in fig.axes)
+    kw = {"loc": "upper center", "bbox_to_anchor": (0.5, bottom), "ncol": ncol or len(labels),
+          "fontsize": 8, "frameon": False} | kwargs
+    return fig.legend(handles, labels, **kw)
+
+
+def legends_of(fig):
+    """Every legend drawn on ``fig`` (figure legends and axes legends)."""
+    out = list(fig.legends)
+    out += [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None]
+    return out
+
+
+def overlaps(fig, *, tight: bool = True) -> list[str]:
+    """Legends of ``fig`` that overlap a data area or stick out of the saved figure.
+
+    Renders ``fig`` and compares window extents: a legend must not intersect the
+    data rectangle (``ax.bbox``) of any axes, colour bars included — that is where
+    every data artist is drawn, clipped — and must lie inside what is saved: the
+    canvas, or with ``tight`` (``savefig(bbox_inches="tight")``) the tight box of
+    everything else. Returns one line per offence (empty: nothing hidden).
+    """
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    if tight:
+        saved = fig.get_tightbbox(renderer).transformed(fig.dpi_scale_trans)
+    else:
+        saved = fig.bbox
+    problems = []
+    for leg in legends_of(fig):
+        box = leg.get_window_extent(renderer)
+        name = ", ".join(t.get_text() for t in leg.get_texts())[:60]
+        for ax in fig.axes:
+            if Bbox.intersection(box, ax.bbox) is not None and _area(box, ax.bbox) > 0:
+                problems.append(f"legend [{name}] over the data of axes '{ax.get_title()}'")
+        if _area(box, saved) < 0.99 * box.width * box.height:
+            problems.append(f"legend [{name}] outside the saved figure")
+    return problems
+
+
+def _area(a, b) -> float:
+    inter = Bbox.intersection(a, b)
+    return 0.0 if inter is None else max(inter.width, 0.0) * max(inter.height, 0.0)
