@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from matplotlib.transforms import Bbox
 
-
 #: Where `legend_beside` anchors a legend: to the right (top-aligned) or above the axes.
 _SIDES = {"right": {"loc": "upper left", "bbox_to_anchor": (1.02, 1.0)},
           "above": {"loc": "lower left", "bbox_to_anchor": (0.0, 1.02), "ncol": 2}}
