@@ -26,8 +26,15 @@ test: setup
 test-slow: setup
 	$(BIN)/python -m pytest -m slow -q
 
+# JupyterLab on 127.0.0.1 with a token (printed in the URL), the project's kernel by
+# default. --allow-root only when run as root (a container): Jupyter refuses root
+# without it. LAB_IP/LAB_PORT override the address (README: opening it from a host).
+LAB_IP   ?= 127.0.0.1
+LAB_PORT ?= 8888
 lab: setup
-	$(BIN)/jupyter lab --ip=127.0.0.1 --notebook-dir=notebooks --no-browser
+	$(BIN)/jupyter lab --no-browser --ip=$(LAB_IP) --port=$(LAB_PORT) \
+	  --notebook-dir=notebooks --MappingKernelManager.default_kernel_name=strandrisk \
+	  --KernelManager.transport=ipc $$(test "$$(id -u)" -eq 0 && echo --allow-root)
 
 # Maintainer targets.
 lock:
