@@ -109,8 +109,9 @@ def tidal_spectrum(truth_point, forecast_point=None, *, ax=None):
     for omega, name in ((OMEGA_M2, "M2"), (OMEGA_K1, "K1")):
         cpd = omega / (2 * np.pi) * 86400.0
         ax.axvline(cpd, color="0.4", ls=":")
-        # inside the top edge: above it the name ran into the axes title
-        ax.text(cpd, 0.98, f" {name}", ha="left", va="top", fontsize=8,
+        # at the bottom edge, where the spectra (falling with frequency) leave room:
+        # above the axes the name ran into the title
+        ax.text(cpd, 0.02, f" {name}", ha="left", va="bottom", fontsize=8,
                 transform=ax.get_xaxis_transform())
     ax.set(xlabel="frequency [cycles per day]", ylabel="PSD(u) + PSD(v) [(m/s)^2 per cph]")
     legend_beside(ax)
