@@ -171,3 +171,29 @@ def test_tcp_kernel_prints_the_warning_the_pipeline_avoids(project, capfd):
     out, err = capfd.readouterr()
     assert json.loads((project / "kernel.json").read_text())["transport"] == "tcp"
     assert TCP_WARNING in out + err
+
+
+def test_a_busy_kernel_is_still_stopped_and_its_folder_removed(project):
+    # LocalKernelManager skips the SIGINT before shutdown: a kernel stuck in a cell
+    # must still end (SIGTERM), and its socket folder go.
+    import os
+
+    import papermill
+    from nbclient.exceptions import CellTimeoutError
+
+    nbs = project / "notebooks"
+    _notebook(nbs / "01_first.ipynb", 'figures_dir = "."\n',
+              WHERE_AM_I + "import os\nPath(figures_dir, 'pid').write_text(str(os.getpid()))\n")
+    nb = nbformat.read(str(nbs / "01_first.ipynb"), as_version=4)
+    nb.cells.append(nbformat.v4.new_code_cell("while True:\n    pass"))
+    nbformat.write(nb, str(nbs / "01_first.ipynb"))
+    with pytest.raises(CellTimeoutError):
+        papermill.execute_notebook(str(nbs / "01_first.ipynb"), str(project / "out.ipynb"),
+                                   parameters={"figures_dir": str(project)},
+                                   kernel_name="python3", progress_bar=False,
+                                   execution_timeout=2,
+                                   kernel_manager_class=pipeline.LocalKernelManager)
+    with pytest.raises(ProcessLookupError):
+        os.kill(int((project / "pid").read_text()), 0)
+    seen = json.loads((project / "kernel.json").read_text())
+    assert seen["transport"] == "ipc" and not Path(seen["connection_file"]).parent.exists()

@@ -230,8 +230,8 @@ class LocalKernelManager(AsyncKernelManager):
         # jupyter_client sends SIGINT before every shutdown request. nbclient shuts the
         # kernel down right after the last reply, when it is idle or still inside that
         # reply's handler; in the latter case (a race that IPC's fast round trip makes
-        # likely) ipykernel prints "KeyboardInterrupt caught in kernel". A kernel
-        # that is really busy ignores nothing: the shutdown escalates to SIGTERM.
+        # likely) ipykernel prints "KeyboardInterrupt caught in kernel". A kernel still
+        # busy in a cell (a timeout) is then stopped by SIGTERM a few seconds later.
         if not self.shutting_down:
             await super()._async_interrupt_kernel()
 
