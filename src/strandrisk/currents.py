@@ -20,6 +20,9 @@ velocities are dask arrays (one chunk per ``chunk_time`` steps of the surface le
 so a year of files costs nothing until a window of it is used. The one eager read is
 the first time step of the first file, to refuse an all-NaN field early.
 
+`geostrophic_currents` (from `strandrisk.geostrophy`) derives the same Dataset from a
+sea-surface height file (DUACS ``adt``), which `open_currents` refuses.
+
 `FileCurrentSource` offers the two calls of the synthetic ocean over a hindcast archive
 and a directory of one-file-per-run forecasts (HYCOM FMRC style).
 
@@ -38,6 +41,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
+from .geostrophy import SSH_NAMES, geostrophic_currents
 from .grid import as_region, wrap_lon
 from .schema import DIMS, LAT, LON, TIME, VELOCITY_UNITS, bracket, check_currents
 
@@ -196,9 +200,12 @@ def _velocity_names(ds: xr.Dataset, source: str) -> tuple[str, str, str]:
         if us in by_std and vs in by_std:
             return "cf", by_std[us], by_std[vs]
     found = ", ".join(map(str, ds.data_vars)) or "none"
+    ssh = [n for n in SSH_NAMES if n in ds.data_vars]
+    hint = (f"; it holds sea-surface height '{ssh[0]}': derive the currents with "
+            "strandrisk.currents.geostrophic_currents(path)") if ssh else ""
     raise ValueError(f"{source}: no velocity variables (looked for water_u/water_v, "
                      f"utotal/vtotal, uo/vo or CF standard_name eastward/"
-                     f"northward_sea_water_velocity; found: {found})")
+                     f"northward_sea_water_velocity; found: {found}){hint}")
 
 
 def _open_file(path: str, region=None) -> xr.Dataset:
@@ -680,4 +687,5 @@ class FileCurrentSource:
         return out
 
 
-__all__ = ["FileCurrentSource", "issue_time", "open_currents", "unit_scale"]
+__all__ = ["FileCurrentSource", "geostrophic_currents", "issue_time", "open_currents",
+           "unit_scale"]
