@@ -233,3 +233,37 @@ def pooled_skill(ocean, issues: Iterable, region=None, *, mask=None,
     fcs = (ocean.forecast(t, region) for t in tqdm(issues, desc="forecasts",
                                                   disable=not progress, leave=False))
     return skill_by_lead(fcs, ocean, mask=mask)
+
+
+#: The paper's HYCOM forecasts against the Copernicus hindcast at 71 h lead.
+PAPER_HYCOM_71H = {"rmse_mps": 0.19, "vector_correlation": 0.64}
+
+
+def covered_issues(source, n: int | None = None) -> np.ndarray:
+    """Issue times of ``source`` whose whole horizon the truth covers, ``n`` spread evenly
+    (all when ``n`` is None or larger than what there is)."""
+    horizon = np.timedelta64(getattr(source, "horizon", np.timedelta64(5, "D")), "ns")
+    issues = np.asarray(source.issue_times, dtype="datetime64[ns]")
+    issues = issues[(issues >= np.datetime64(source.start, "ns"))
+                    & (issues + horizon <= np.datetime64(source.end, "ns"))]
+    if issues.size == 0:
+        raise ValueError(f"{type(source).__name__}: no forecast whose {horizon} horizon "
+                         "the truth covers")
+    if n is None or n >= issues.size:
+        return issues
+    return issues[np.round(np.linspace(0, issues.size - 1, n)).astype(int)]
+
+
+def skill_table(source, issues, region=None, *, progress: bool = True):
+    """`pooled_skill` by lead as a table, beside the paper's HYCOM figures at 71 h.
+
+    Columns: lead_h, rmse_mps, vector_correlation, n (cell-times pooled),
+    n_forecasts, paper_hycom_rmse_mps_71h, paper_hycom_vector_correlation_71h.
+    """
+    issues = list(issues)
+    sk = pooled_skill(source, issues, region, progress=progress)
+    df = sk.to_dataframe().reset_index()
+    df["n_forecasts"] = len(issues)
+    df["paper_hycom_rmse_mps_71h"] = PAPER_HYCOM_71H["rmse_mps"]
+    df["paper_hycom_vector_correlation_71h"] = PAPER_HYCOM_71H["vector_correlation"]
+    return df

@@ -31,6 +31,10 @@ from .paths import FIGURES_DIR, NOTEBOOKS_DIR, ROOT
 NOTEBOOK_RE = re.compile(r"^\d\d_[A-Za-z0-9_]+\.ipynb$")
 #: Parameters the pipeline injects itself; every notebook may declare them.
 INJECTED = ("figures_dir", "results_dir", "preset")
+#: Keys a preset may give the pipeline itself (not notebooks): a sub-folder of the
+#: figures for the preset's products (e.g. ``med2005``, never overwriting the paper
+#: region's) and which notebooks it runs (name prefixes, e.g. ``["01", "02"]``).
+PIPELINE_KEYS = ("figures_subdir", "notebooks")
 #: Libraries whose versions the environment record lists.
 RECORDED_LIBRARIES = (
     "strandrisk", "jax", "jaxlib", "numpy", "scipy", "xarray", "netCDF4", "dask",
@@ -126,10 +130,10 @@ def declared_parameters(notebook: Path) -> dict:
 
 def plan_runs(preset: dict, notebooks: list[Path]) -> list[NotebookRun]:
     """Match preset keys to the notebooks that declare them; refuse undeclared keys."""
-    runs, used = [], set()
+    runs, used = [], set(PIPELINE_KEYS) & set(preset)
     for nb in notebooks:
         declared = declared_parameters(nb)
-        params = {k: v for k, v in preset.items() if k in declared}
+        params = {k: v for k, v in preset.items() if k in declared and k not in PIPELINE_KEYS}
         used.update(params)
         runs.append(NotebookRun(nb, params))
     unused = sorted(set(preset) - used)
@@ -239,19 +243,27 @@ def run_pipeline(preset: str = "default", *, figures_dir: Path = FIGURES_DIR,
     notebooks = find_notebooks(notebooks_dir)
     if not notebooks:
         raise ValueError(f"{notebooks_dir}: no numbered notebooks (NN_name.ipynb)")
+    from .scenario import check_preset
+
+    check_preset(values, str(preset))
     runs = plan_runs(values, notebooks)
+    only = only or values.get("notebooks")
     if only:
         runs = [r for r in runs if any(r.notebook.name.startswith(o) for o in only)]
         if not runs:
             raise ValueError(f"no notebook matches {only}; have "
                              f"{', '.join(n.name for n in notebooks)}")
     figures_dir = Path(figures_dir).resolve()
+    root_dir, prefix = figures_dir, ""
+    if values.get("figures_subdir"):  # the preset's own folder; the manifest stays at the root
+        prefix = str(values["figures_subdir"]).strip("/") + "/"
+        figures_dir = figures_dir / prefix
     executed_dir = figures_dir / "notebooks"
     results_dir = figures_dir / "data"
     for d in (executed_dir, results_dir):
         d.mkdir(parents=True, exist_ok=True)
     (figures_dir / "ENVIRONMENT.md").write_text(environment_report())
-    manifest_json = figures_dir / "manifest.json"
+    manifest_json = root_dir / "manifest.json"
     records = json.loads(manifest_json.read_text()) if manifest_json.is_file() else {}
     commit = git_commit()
     kernel = kernel_name or _kernel_name()
@@ -276,8 +288,8 @@ def run_pipeline(preset: str = "default", *, figures_dir: Path = FIGURES_DIR,
         made_at = time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())
         for rel, mtime in after.items():
             if before.get(rel) != mtime:
-                records[rel] = {"notebook": run.notebook.name, "preset": name,
+                records[prefix + rel] = {"notebook": run.notebook.name, "preset": name,
                                 "seconds": round(seconds, 1), "commit": commit,
                                 "made_at": made_at}
-        write_manifest(figures_dir, records)
-    return figures_dir / "MANIFEST.md"
+        write_manifest(root_dir, records)
+    return root_dir / "MANIFEST.md"

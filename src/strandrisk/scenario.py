@@ -12,16 +12,110 @@ the CLI and ``make reproduce`` run the very same experiment:
 ``horizon_h``       mission horizon T_max (paper: 240 h)
 ``ttr_min_h``, ``ttr_max_h``  window of the true time-to-reach at the start (5-9 days)
 ``controllers``     which controllers fly (default: all six)
+``region``          study region [lon_min, lon_max, lat_min, lat_max] (default the paper's)
+``ssh_paths``       a real sea-surface height file (e.g. the embedded
+                    ``data/cmems_med_adt_2005.nc``): the truth is its geostrophic
+                    currents (`strandrisk.currents.geostrophic_currents`), the forecasts
+                    persistence (`strandrisk.sources.PersistenceSource`)
+``period_start``, ``period_end``  when missions end (default: 2022)
+``study_resolution_deg``  obstacle grid of the study and missions (default 1/12 degree)
+
+`check_preset` refuses, in one line naming the key, a preset that mixes the two
+regions (the synthetic ocean's keys with real Mediterranean currents, or a region
+the chosen currents do not cover) and a period outside the data.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
 
 from .benchmark import BenchmarkSettings
 from .controllers import CONTROLLERS
-from .grid import PAPER_REGION
+from .grid import PAPER_REGION, PAPER_RESOLUTION_DEG, as_region
 from .missions import MissionSettings
+
+#: Preset keys that only the synthetic ocean (the paper's region) uses.
+SYNTHETIC_ONLY_KEYS = ("ocean_seed", "ocean_region", "ocean_n_forecasts",
+                       "ocean_n_shelf_forecasts", "ocean_max_speed_days",
+                       "ocean_max_speed_step_h", "ocean_spectrum_days", "ocean_n_drifters")
+#: Preset keys whose value must be empty with SSH-derived currents.
+_FILE_KEYS = ("hindcast_paths", "forecast_dir")
+
+
+def resolve_data_path(path: str) -> Path:
+    """A preset's data path: absolute, or relative to the repository root."""
+    from . import paths
+
+    p = Path(path)
+    return p if p.is_absolute() else Path(paths.ROOT) / p
+
+
+def _inside(inner, outer, eps: float = 1e-6) -> bool:
+    return (inner.lon_min >= outer.lon_min - eps and inner.lon_max <= outer.lon_max + eps
+            and inner.lat_min >= outer.lat_min - eps and inner.lat_max <= outer.lat_max + eps)
+
+
+def _ssh_extent(path: Path):
+    """(region of the cells, first time, last time) of an SSH file, read lazily."""
+    import xarray as xr
+
+    from .geostrophy import SSH_NAMES
+
+    if not path.is_file():
+        raise ValueError(f"ssh_paths: {path}: no such file")
+    with xr.open_dataset(path) as ds:
+        lat = next((ds[n].values for n in ("lat", "latitude") if n in ds.coords), None)
+        lon = next((ds[n].values for n in ("lon", "longitude") if n in ds.coords), None)
+        if lat is None or lon is None or not any(n in ds for n in SSH_NAMES):
+            raise ValueError(f"ssh_paths: {path}: no sea-surface height on a lat/lon grid")
+        t = np.atleast_1d(ds["time"].values)
+    from .grid import Region, wrap_lon
+
+    lon = wrap_lon(lon)
+    return (Region(float(lon.min()), float(lon.max()), float(lat.min()), float(lat.max())),
+            np.datetime64(t.min(), "s"), np.datetime64(t.max(), "s"))
+
+
+def check_preset(values: dict, name: str = "preset") -> None:
+    """Refuse a preset that mixes the regions or leaves its data, in one line.
+
+    With ``ssh_paths`` (real currents) the synthetic ocean's keys
+    (`SYNTHETIC_ONLY_KEYS`) and real velocity archives are refused, and ``region`` and
+    the periods must lie inside the file; without it, ``region`` must lie inside the
+    synthetic ocean's (the paper's) region.
+    """
+    region = values.get("region")
+    ssh = values.get("ssh_paths") or ""
+    if ssh:
+        mixed = [k for k in SYNTHETIC_ONLY_KEYS if k in values]
+        mixed += [k for k in _FILE_KEYS if values.get(k)]
+        if mixed:
+            raise ValueError(f"{name}: key '{mixed[0]}' belongs to the synthetic ocean of the "
+                             f"paper's region, but ssh_paths={ssh!r} sets real currents; "
+                             "remove it")
+        box, t0, t1 = _ssh_extent(resolve_data_path(ssh))
+        if region is None:
+            raise ValueError(f"{name}: key 'region' is needed with ssh_paths={ssh!r} (the "
+                             f"file covers {tuple(round(x, 4) for x in box)})")
+        r = as_region(region)
+        if not _inside(r, box):
+            raise ValueError(f"{name}: key 'region' {tuple(r)} is outside {ssh} "
+                             f"(cells {tuple(round(x, 4) for x in box)})")
+        for key in ("period_start", "period_end", "study_start", "study_end"):
+            if values.get(key):
+                t = np.datetime64(values[key], "s")
+                if t < t0 or t > t1:
+                    raise ValueError(f"{name}: key '{key}' {t} is outside {ssh} "
+                                     f"({t0} .. {t1})")
+    elif region is not None:
+        r = as_region(region)
+        if not _inside(r, PAPER_REGION):
+            raise ValueError(f"{name}: key 'region' {tuple(r)} is outside the synthetic "
+                             f"ocean's region {tuple(PAPER_REGION)}; set ssh_paths for "
+                             "real currents there")
 
 
 @dataclass(frozen=True)
@@ -39,9 +133,39 @@ class Scenario:
     ttr_min_h: float = 120.0
     ttr_max_h: float = 216.0
     controllers: tuple = field(default_factory=lambda: tuple(CONTROLLERS))
+    region: tuple | None = None
+    ssh_paths: str | None = None
+    period_start: str | None = None  # None: the paper's 2022 (cut to a real source's)
+    period_end: str | None = None
+    study_resolution_deg: float = PAPER_RESOLUTION_DEG  # obstacles of the study and missions
+
+    def __post_init__(self):
+        if self.region is not None:
+            object.__setattr__(self, "region", tuple(float(x) for x in self.region))
+        values = {k: getattr(self, k) for k in ("region", "ssh_paths", "period_start",
+                                                 "period_end", *_FILE_KEYS)}
+        check_preset({k: v for k, v in values.items() if v}, f"scenario {self.name}")
+
+    @property
+    def study_region(self):
+        """The region of the study (the preset's, or the paper's)."""
+        return as_region(self.region) if self.region is not None else PAPER_REGION
+
+    @property
+    def data_label(self) -> str:
+        """What the currents are, for every figure and table (REAL or SYNTHETIC)."""
+        if self.ssh_paths:
+            from .sources import REAL_MED_LABEL
+
+            return f"{REAL_MED_LABEL}, persistence forecasts"
+        if self.hindcast_paths:
+            return f"REAL hindcast {self.hindcast_paths}"
+        return "SYNTHETIC ocean"
 
     def source(self):
-        """The current source: real archives when given, else the synthetic ocean."""
+        """The current source: real SSH or archives when given, else the synthetic ocean."""
+        if self.ssh_paths:
+            return _ssh_source(str(resolve_data_path(self.ssh_paths)))
         if self.hindcast_paths:
             from .currents import FileCurrentSource
 
@@ -51,14 +175,17 @@ class Scenario:
         return SyntheticOcean(seed=self.ocean_seed)
 
     def obstacles(self):
-        """Obstacles and distance map over the paper's region (cached on disk)."""
+        """Obstacles and distance map over the study region (cached on disk)."""
         from .bathymetry import load_obstacles
 
-        return load_obstacles(PAPER_REGION)
+        return load_obstacles(self.study_region, resolution_deg=self.study_resolution_deg)
 
     def mission_settings(self) -> MissionSettings:
         """Mission generator settings of this scenario."""
+        period = {k: getattr(self, k) for k in ("period_start", "period_end")
+                  if getattr(self, k)}
         return MissionSettings(n_missions=self.n_missions, seed=self.mission_seed,
+                               region=tuple(self.study_region), **period,
                                box_half_deg=self.box_half_deg, horizon_h=self.horizon_h,
                                ttr_min_h=self.ttr_min_h, ttr_max_h=self.ttr_max_h)
 
@@ -111,11 +238,26 @@ def from_preset(preset: str) -> Scenario:
     from .pipeline import load_preset
 
     values = load_preset(preset)
+    check_preset(values, str(preset))
     known = {f for f in Scenario.__dataclass_fields__ if f != "name"}
     kwargs = {k: v for k, v in values.items() if k in known}
-    for key in ("hindcast_paths", "forecast_dir"):  # "" in a preset means: not given
+    for key in ("hindcast_paths", "forecast_dir", "ssh_paths"):  # "": not given
         if key in kwargs and not kwargs[key]:
             kwargs[key] = None
     if "controllers" in kwargs:
         kwargs["controllers"] = tuple(kwargs["controllers"])
     return replace(Scenario(name=Path(preset).stem), **kwargs)
+
+
+_SSH_SOURCES: dict = {}
+
+
+def _ssh_source(path: str):
+    """The persistence source over the geostrophic currents of an SSH file (cached)."""
+    if path not in _SSH_SOURCES:
+        from .currents import geostrophic_currents
+        from .sources import REAL_MED_LABEL, PersistenceSource
+
+        truth = geostrophic_currents(path)
+        _SSH_SOURCES[path] = PersistenceSource(truth, label=REAL_MED_LABEL)
+    return _SSH_SOURCES[path]

@@ -104,3 +104,55 @@ class DatasetSource:
         t_last = np.datetime64(self.forecast_field[TIME].values[-1], "s")
         end = min(issued + self.horizon, t_last)
         return self._cut(self.forecast_field, issued, end, region, "forecast")
+
+
+#: What every product made on the real Mediterranean currents says about them.
+REAL_MED_LABEL = ("REAL currents (CMEMS DUACS 2005, geostrophic; no Ekman drift, "
+                  "no tides)")
+
+
+class PersistenceSource(DatasetSource):
+    """Real analyses as the truth, persistence as the forecast.
+
+    No archive of real forecasts is reachable offline, so the forecast is the honest
+    baseline forecasters use: the analysis of the issue day held unchanged over the
+    horizon (5 days), issued daily. The truth is the analysis archive itself, e.g. the
+    daily DUACS geostrophic currents from `strandrisk.currents.geostrophic_currents`.
+
+    Parameters
+    ----------
+    truth : xr.Dataset
+        Canonical currents (daily analyses).
+    horizon, issue_every : np.timedelta64
+        Forecast length (5 days) and issue spacing (1 day, at the truth's times).
+    label : str
+        What the currents are, for figures and tables.
+    """
+
+    def __init__(self, truth: xr.Dataset, *, horizon=_FIVE_DAYS, issue_every=_ONE_DAY,
+                 label: str = "REAL currents"):
+        super().__init__(truth, horizon=horizon, issue_every=issue_every)
+        self.label = label
+
+    def forecast(self, issued, region=None) -> xr.Dataset:
+        """The analysis at ``issued`` (an issue time) held for the full horizon.
+
+        Time levels every ``issue_every`` from ``issued`` to ``issued + horizon``, all
+        equal to the analysis of the issue time (so also past the archive's end:
+        persistence needs no future data).
+        """
+        issued = np.datetime64(issued, "s")
+        valid = self.issue_times
+        if issued not in valid:
+            raise ValueError(f"forecast: {issued} is not an issue time; issued every "
+                             f"{self.issue_every} from {valid[0]} to {valid[-1]}")
+        snap = self._cut(self.truth, issued, issued, region, "forecast")
+        snap = snap.sel({TIME: [np.datetime64(issued, "ns")]})
+        n = int(self.horizon // self.issue_every) + 1
+        times = (issued + np.arange(n) * self.issue_every).astype("datetime64[ns]")
+        out = snap.isel({TIME: np.zeros(n, dtype=int)}).assign_coords({TIME: times})
+        out.attrs = {**self.truth.attrs, "forecast_issued": str(issued),
+                     "forecast_kind": "persistence: the analysis of the issue time held "
+                                      f"for {self.horizon.astype('timedelta64[h]')}",
+                     "currents_label": self.label}
+        return out

@@ -49,6 +49,10 @@ class StudySettings:
     dt_s: int = 600
     field_step_h: float = 1.0
     traj_step_h: float = 12.0
+    #: End of the data (e.g. 91 days of real currents): when set, each duration gets its
+    #: own ``n_floaters`` floaters whose starts span at most ``study_end - duration``, so
+    #: that 10-day drifts start over the whole period and the longest drift still fits.
+    study_end: str | None = None
 
 
 class _Resampled:
@@ -96,6 +100,8 @@ def _check_coverage(currents, s: StudySettings) -> None:
     need0 = np.datetime64(s.first_start, "ns")
     need1 = need0 + np.timedelta64(int(round((s.start_span_days + max(s.durations_days))
                                              * 86400)), "s")
+    if s.study_end:
+        need1 = np.datetime64(s.study_end, "ns")
     if need0 < np.datetime64(first, "ns") or need1 > np.datetime64(last, "ns"):
         raise ValueError(
             f"stranding study: starts from {need0} over {s.start_span_days:g} days plus "
@@ -105,18 +111,47 @@ def _check_coverage(currents, s: StudySettings) -> None:
             "study start and span inside it")
 
 
+def group_spans(s: StudySettings) -> dict:
+    """Start span (days) of each duration's floaters when ``s.study_end`` is set."""
+    total = (np.datetime64(s.study_end, "s") - np.datetime64(s.first_start, "s")) \
+        / np.timedelta64(1, "D")
+    spans = {}
+    for d in s.durations_days:
+        if d > total + 1e-9:
+            raise ValueError(f"stranding study: a {d}-day drift does not fit in "
+                             f"{s.first_start} .. {s.study_end} ({total:g} days)")
+        spans[d] = float(min(s.start_span_days, total - d))
+    return spans
+
+
 def run_study(currents, obstacles: xr.Dataset, settings: StudySettings | None = None,
               *, region=None, progress: bool = True) -> xr.Dataset:
     """Drift the study's floaters for its longest duration; `simulate`'s result.
 
     ``currents`` is a currents Dataset or a current source (e.g. `SyntheticOcean`);
-    ``region`` defaults to the obstacles' extent.
+    ``region`` defaults to the obstacles' extent. With ``settings.study_end`` every
+    duration has its own group of floaters (`group_spans`), marked by
+    ``duration_group`` (days) per particle.
     """
     s = StudySettings() if settings is None else settings
     if region is None:
         ob = obstacles["obstacle"]
         region = (float(ob.lon[0]), float(ob.lon[-1]), float(ob.lat[0]), float(ob.lat[-1]))
     _check_coverage(currents, s)
+    if s.study_end:
+        import dataclasses
+
+        parts = []
+        for d, span in group_spans(s).items():
+            one = dataclasses.replace(s, durations_days=(d,), start_span_days=span,
+                                      study_end=None)
+            r = run_study(currents, obstacles, one, region=region, progress=progress)
+            parts.append(r.assign(duration_group=("particle", np.full(r.sizes["particle"], d))))
+        out = xr.concat(parts, dim="particle", combine_attrs="override")
+        out = out.assign_coords(particle=np.arange(out.sizes["particle"]))
+        out.attrs.update(study_end=s.study_end,
+                         study_group_spans_days=[group_spans(s)[d] for d in s.durations_days])
+        return out
     lon0, lat0, t0 = sample_starts(obstacles, s, region)
     # Only a computed ocean is sampled coarser; files are read at their own time step.
     if (not isinstance(currents, xr.Dataset) and s.field_step_h != 1.0
@@ -142,6 +177,17 @@ def outcome_after(result: xr.Dataset, days: float) -> np.ndarray:
     return label
 
 
+def floaters_for(result: xr.Dataset, days: float) -> xr.Dataset:
+    """The floaters that answer ``days``: its own group when the study has groups."""
+    if "duration_group" not in result:
+        return result
+    keep = np.isclose(result["duration_group"].values, days)
+    if not keep.any():
+        raise ValueError(f"stranding study: no floater group of {days:g} days (groups: "
+                         f"{sorted(set(result['duration_group'].values.tolist()))})")
+    return result.isel(particle=np.flatnonzero(keep))
+
+
 def summarize(result: xr.Dataset, durations_days=(10, 90), *, alpha: float = 0.05
               ) -> pd.DataFrame:
     """Shares of stranded / left-region / adrift floaters with Wilson intervals.
@@ -150,9 +196,10 @@ def summarize(result: xr.Dataset, durations_days=(10, 90), *, alpha: float = 0.0
     (NaN where the paper gives none).
     """
     rows = []
-    n = result.sizes["particle"]
     for d in durations_days:
-        lab = outcome_after(result, d)
+        one = floaters_for(result, d)
+        n = one.sizes["particle"]
+        lab = outcome_after(one, d)
         for o in _OUTCOMES:
             k = int((lab == o).sum())
             lo, hi = proportion_confint(k, n, alpha=alpha, method="wilson")
@@ -166,6 +213,7 @@ def rate_map(result: xr.Dataset, days: float, *, bin_deg: float = 2.5, region=No
              ) -> xr.Dataset:
     """Stranding rate by start location in ``bin_deg`` boxes: ``rate``, ``count``, ``n``."""
     reg = _grid.as_region(region if region is not None else result.attrs.get("region"))
+    result = floaters_for(result, days)
     lon_e = np.arange(reg.lon_min, reg.lon_max + bin_deg * 0.999, bin_deg)
     lat_e = np.arange(reg.lat_min, reg.lat_max + bin_deg * 0.999, bin_deg)
     x, y = result.start_lon.values, result.start_lat.values

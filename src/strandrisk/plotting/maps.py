@@ -31,6 +31,25 @@ ZOOMS = {
     "California shelf": (-124.5, -117.0, 32.0, 38.5),
     "Baja California": (-117.5, -108.5, 22.5, 31.0),
 }
+#: Zooms of the Mediterranean (real-currents case study): islands and narrow seas.
+MED_ZOOMS = {
+    "Aegean": (22.5, 28.5, 35.0, 41.0),
+    "Sicily channel": (10.0, 16.0, 35.0, 39.0),
+    "Adriatic": (12.0, 20.0, 40.0, 45.75),
+}
+
+
+def zooms_for(region) -> dict:
+    """The zoom boxes that lie inside ``region`` (the paper's or the Mediterranean's)."""
+    r = tuple(region)
+    inside = {name: box for name, box in {**ZOOMS, **MED_ZOOMS}.items()
+              if box[0] >= r[0] - 1e-9 and box[1] <= r[1] + 1e-9
+              and box[2] >= r[2] - 1e-9 and box[3] <= r[3] + 1e-9}
+    if not inside:
+        raise ValueError(f"no zoom box lies inside region {r}")
+    return inside
+
+
 LAND_COLOUR = "0.82"
 OBSTACLE_COLOUR = "#c9a227"
 

@@ -1,0 +1,40 @@
+# Preset 'med2005_smoke': the med2005 path at smoke size, for the tests (REAL currents).
+# spring 2005 (CMEMS DUACS delayed-time L4 sea-surface height, embedded in data/, turned
+# into surface geostrophic currents: no Ekman drift, no tides), with persistence
+# forecasts (no real forecast archive is reachable). Products: figures/med2005/.
+# One flat mapping; each key goes to every notebook that declares it.
+# the pipeline
+figures_subdir: med2005_smoke  # never over med2005
+notebooks: ["01", "02", "04", "05", "06"]   # notebooks run (00 and 03 are about the synthetic ocean and an analytic jet)
+# the case study: region, period and data (shared by 01, 02, 04-06)
+region: [-5.75, 36.75, 30.25, 45.75]   # study region [lon_min, lon_max, lat_min, lat_max] deg, 2 cells inside the data
+ssh_paths: data/cmems_med_adt_2005.nc  # the embedded real ADT (relative to the repository root)
+period_start: "2005-04-01"  # missions end in this period, cut to the data (final times 04-11 .. 06-25)
+period_end: "2005-04-20"
+# 02_obstacles
+resolution_deg: 0.125       # obstacle grid of the maps [deg]: the data's 1/8
+study_resolution_deg: 0.125  # obstacle grid of the study and missions [deg]: the data's 1/8 (the HJ solves run on it; 1/12 would only interpolate the 1/8 currents)
+threshold_m: -150.0         # obstacle = shallower than this [m] (the paper's)
+switch_distance_km: 20.0    # distance of the safety switch [km] (the paper's)
+dpi: 60                     # figure resolution
+# 04-06 missions, benchmark, statistics
+mission_seed: 0             # mission generator seed
+n_missions: 2               # missions
+box_half_deg: 1.0           # half side of the mission box [deg]
+horizon_h: 48.0             # mission horizon [h]
+ttr_min_h: 12.0             # time-to-reach window [h]
+ttr_max_h: 40.0
+skill_n_forecasts: 2         # forecasts pooled
+n_workers: 0                # in process
+scheduler: ""               # Dask scheduler address ("" = LocalCluster)
+# 01_stranding_study
+floater_seed: 0             # seed of the floaters' starts
+n_floaters: 40              # free floaters per duration
+durations_days: [2, 5]       # drift durations [days]
+study_start: "2005-04-01T00:00"   # first start time
+study_end: "2005-04-12T00:00"   # a short study
+start_span_days: 90.0       # upper bound of the start span [days] (cut per duration to fit study_end)
+field_step_h: 24.0          # (files are read at their own daily step)
+traj_step_h: 12.0           # saved trajectory step [h]
+rate_bin_deg: 2.0           # bin of the stranding-rate map [deg]
+n_examples: 12              # stranded trajectories shown
