@@ -59,9 +59,10 @@ class DatasetSource:
                 or r.lat_min < lat[0] - eps or r.lat_max > lat[-1] + eps):
             raise ValueError(f"{what}: box {tuple(r)} is outside the data "
                              f"({lon[0]}..{lon[-1]}, {lat[0]}..{lat[-1]})")
-        return ds.isel({TIME: bracket(t, start, end)}).sel(
-            {LON: slice(r.lon_min - eps, r.lon_max + eps),
-             LAT: slice(r.lat_min - eps, r.lat_max + eps)})
+        # And the bracketing cells, so that the box is inside the cut's extent.
+        return ds.isel({TIME: bracket(t, start, end),
+                        LON: bracket(lon, r.lon_min + eps, r.lon_max - eps),
+                        LAT: bracket(lat, r.lat_min + eps, r.lat_max - eps)})
 
     def hindcast(self, start, end, region=None) -> xr.Dataset:
         """The truth over [start, end] and ``region``."""
