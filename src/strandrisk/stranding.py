@@ -203,6 +203,7 @@ def summarize(result: xr.Dataset, durations_days=(10, 90), *, alpha: float = 0.0
         for o in _OUTCOMES:
             k = int((lab == o).sum())
             lo, hi = proportion_confint(k, n, alpha=alpha, method="wilson")
+            lo, hi = min(lo, k / n), max(hi, k / n)  # statsmodels' rounding: 2e-19 > 0
             rows.append({"duration_days": d, "outcome": o, "count": k, "n": n,
                          "share": k / n, "ci_low": lo, "ci_high": hi,
                          "paper_share": PAPER_SHARES.get(d, {}).get(o, np.nan)})
