@@ -198,3 +198,34 @@ def test_map_axes_rejects_plain_axes():
     with pytest.raises(ValueError, match="GeoAxes"):
         maps.map_axes(None, ax=ax)
     plt.close("all")
+
+
+def test_med_extracts_provenance_and_build_recipe():
+    """The Mediterranean extracts name their wheel member, with its sha256, and the
+    build script knows how to rebuild each of them."""
+    build = _build_module()
+    expected = {
+        embedded.MED_SSH_FILE: build.CMEMS_MED, embedded.BLACKSEA_REFERENCE_FILE:
+        build.CMEMS_BLACKSEA, embedded.MED_ETOPO_FILE: build.ETOPO,
+        embedded.MED_ISLAND_FILE: build.GLOBE,
+    }
+    for name, src in expected.items():
+        with xr.open_dataset(embedded._path(name)) as ds:
+            _check_provenance(ds.attrs)
+            assert ds.attrs["source_member"] == src.members[0]
+            assert ds.attrs["source_package"] == src.package
+            if "CMEMS" in name.upper():
+                assert ds.attrs["attribution"] == build.COPERNICUS_ATTRIBUTION
+            if name != embedded.BLACKSEA_REFERENCE_FILE:
+                assert "Mediterranean" in ds.attrs["region"]
+    assert {"med_ssh", "med_etopo", "med_islands", "blacksea_reference"} <= set(build.BUILDERS)
+    total = sum((paths.DATA_DIR / n).stat().st_size for n in expected)
+    assert total < 8e6  # the issue's budget for what it adds to git
+
+
+def test_extract_for_picks_the_region():
+    assert embedded.extract_for("etopo") == embedded.ETOPO_FILE
+    assert embedded.extract_for("etopo", (-150, -140, 20, 30)) == embedded.ETOPO_FILE
+    assert embedded.extract_for("islands", (22, 28, 35, 41)) == embedded.MED_ISLAND_FILE
+    with pytest.raises(ValueError, match="outside every embedded islands extract"):
+        embedded.extract_for("islands", (0, 50, 0, 10))

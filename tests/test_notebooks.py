@@ -25,7 +25,7 @@ def test_notebook_is_clean(nb):
 
 
 def test_presets_match_notebooks():
-    for name in ("smoke", "default", "paper"):
+    for name in ("smoke", "default", "paper", "med2005", "med2005_smoke"):
         pipeline.plan_runs(pipeline.load_preset(name), NOTEBOOKS)
 
 
@@ -42,3 +42,18 @@ def test_smoke_pipeline_offline(tmp_path, monkeypatch):
     # every notebook produced at least one figure or table
     assert made == {nb.name for nb in NOTEBOOKS}
     assert manifest.is_file()
+
+
+@pytest.mark.skipif(not NOTEBOOKS, reason="no numbered notebook yet")
+def test_med2005_smoke_pipeline(tmp_path):
+    """The real-currents path (preset med2005 at smoke size) through the same notebooks,
+    into its own folder."""
+    pipeline.run_pipeline("med2005_smoke", figures_dir=tmp_path, progress=False)
+    records = json.loads((tmp_path / "manifest.json").read_text())
+    assert "med2005_smoke/table1.csv" in records
+    assert "med2005_smoke/forecast_skill.csv" in records
+    assert all(name.startswith("med2005_smoke/") for name in records)
+    made = {r["notebook"] for r in records.values()}
+    assert made == {nb.name for nb in NOTEBOOKS if nb.name[:2] in ("01", "02", "04", "05", "06")}
+    caption = (tmp_path / "med2005_smoke" / "table1.md").read_text()
+    assert "REAL" in caption and "no tides" in caption

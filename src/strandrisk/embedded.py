@@ -150,5 +150,6 @@ def load_med_ssh() -> xr.Dataset:
 
 def load_blacksea_reference() -> xr.Dataset:
     """Real CMEMS DUACS L4 Black Sea map of 2016-07-07: ``adt`` and CMEMS's own
-    ``ugos``/``vgos`` (1/8 degree, land NaN), the reference for the derivation."""
+    ``ugos``/``vgos`` (1/8 degree, land NaN), the reference for the derivation.
+    """
     return _open(BLACKSEA_REFERENCE_FILE)

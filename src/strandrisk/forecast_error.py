@@ -241,7 +241,8 @@ PAPER_HYCOM_71H = {"rmse_mps": 0.19, "vector_correlation": 0.64}
 
 def covered_issues(source, n: int | None = None) -> np.ndarray:
     """Issue times of ``source`` whose whole horizon the truth covers, ``n`` spread evenly
-    (all when ``n`` is None or larger than what there is)."""
+    (all when ``n`` is None or larger than what there is).
+    """
     horizon = np.timedelta64(getattr(source, "horizon", np.timedelta64(5, "D")), "ns")
     issues = np.asarray(source.issue_times, dtype="datetime64[ns]")
     issues = issues[(issues >= np.datetime64(source.start, "ns"))
