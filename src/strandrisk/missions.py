@@ -107,6 +107,7 @@ def draw_mission(index: int, settings: MissionSettings, source, obstacles: xr.Da
     RuntimeError
         When no admissible mission was found within ``settings.max_tries`` draws.
     """
+    from .bathymetry import obstacle_at
     from .reachability import solve_mtr
 
     rng = np.random.default_rng(np.random.SeedSequence([settings.seed, index]))
@@ -130,10 +131,12 @@ def draw_mission(index: int, settings: MissionSettings, source, obstacles: xr.Da
         brt = solve_mtr(truth, target, u_max_mps=settings.u_max_mps, obstacles=None,
                         t_start=t_0, t_end=t_f)
         ttr0 = brt["ttr_h"].sel(time=t_0, method="nearest")
-        obs = obstacles["obstacle"].sel(lon=ttr0["lon"], lat=ttr0["lat"], method="nearest")
+        # The simulator's own rule (the obstacle cell containing the point), also when
+        # the currents' cells are offset from the obstacle grid's (real 1/8 deg data).
+        glon, glat = np.meshgrid(ttr0.lon, ttr0.lat)
+        obs = obstacle_at(obstacles, glon, glat)
         ok = ((ttr0 >= settings.ttr_min_h) & (ttr0 <= settings.ttr_max_h)
-              & ~obs.values & xr.DataArray(box.contains(*np.meshgrid(ttr0.lon, ttr0.lat)),
-                                           dims=ttr0.dims))
+              & ~obs & xr.DataArray(box.contains(glon, glat), dims=ttr0.dims))
         iy, ix = np.nonzero(ok.values)
         if iy.size == 0:
             continue
