@@ -655,6 +655,35 @@ def load_obstacles(region=None, *, resolution_deg: float = PAPER_RESOLUTION_DEG,
     return ds
 
 
+def add_obstacles(obstacles: xr.Dataset, mask: xr.DataArray, label: str) -> xr.Dataset:
+    """``obstacles`` with the cells of another grid's ``mask`` added as obstacles.
+
+    ``mask`` (bool on any regular lat/lon grid, e.g. the cells of real currents without
+    a velocity) is interpolated bilinearly onto the obstacle grid and a cell becomes an
+    obstacle where that reaches 0.5 (a majority of the overlapped cells, also on a grid
+    offset by half a cell); outside ``mask``'s extent nothing is added. ``distance_km``
+    becomes the distance to the nearest cell of either; ``attrs`` record ``label``.
+    """
+    frac = mask.astype(np.float64).interp({LAT: obstacles[LAT], LON: obstacles[LON]},
+                                          method="linear")
+    extra = (frac.fillna(0.0).values >= 0.5) & ~obstacles["obstacle"].values
+    out = obstacles.copy()
+    out["obstacle"] = obstacles["obstacle"] | xr.DataArray(extra, dims=(LAT, LON))
+    out["obstacle"].attrs = {**obstacles["obstacle"].attrs,
+                             "long_name": obstacles["obstacle"].attrs.get("long_name", "")
+                             + f" or {label}"}
+    if extra.any():
+        d_extra = distance_map_km(xr.DataArray(extra, coords=obstacles["obstacle"].coords,
+                                               dims=(LAT, LON)))
+        out["distance_km"] = np.minimum(obstacles["distance_km"], d_extra)
+        out["distance_km"].attrs = obstacles["distance_km"].attrs
+    out["added_obstacle"] = xr.DataArray(extra, dims=(LAT, LON),
+                                         attrs={"long_name": label})
+    out.attrs.update(added_obstacles=label, added_obstacle_cells=int(extra.sum()),
+                     obstacle_share=float(out["obstacle"].values.mean()))
+    return out
+
+
 def _extent(da: xr.DataArray):
     """((lon_min, lon_max), (lat_min, lat_max)) of an elevation/mask, lon wrapped."""
     lat_dim = _dim(da, _LAT_NAMES, _source(da), "latitude")

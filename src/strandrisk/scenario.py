@@ -174,11 +174,22 @@ class Scenario:
 
         return SyntheticOcean(seed=self.ocean_seed)
 
-    def obstacles(self):
-        """Obstacles and distance map over the study region (cached on disk)."""
-        from .bathymetry import load_obstacles
+    def obstacles(self, region=None):
+        """Obstacles and distance map over the study region (or ``region``; cached).
 
-        return load_obstacles(self.study_region, resolution_deg=self.study_resolution_deg)
+        With SSH-derived currents the waters without a velocity (beyond the altimetry's
+        domain, e.g. the Black Sea and the Bay of Biscay in the Mediterranean file, and
+        the coastal cells next to its land) are obstacles too: nothing may start or
+        plan there, and a floater that reaches them counts as stranded.
+        """
+        from .bathymetry import add_obstacles, load_obstacles
+
+        box = self.study_region if region is None else as_region(region)
+        ob = load_obstacles(box, resolution_deg=self.study_resolution_deg)
+        if self.ssh_paths:
+            land = self.source().truth["land"]
+            ob = add_obstacles(ob, land, "no geostrophic velocity in the SSH data")
+        return ob
 
     def mission_settings(self) -> MissionSettings:
         """Mission generator settings of this scenario."""
