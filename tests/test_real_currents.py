@@ -113,3 +113,27 @@ def test_med_study_groups_on_real_currents(med_source):
     table = stranding.summarize(r, (2, 5))
     assert (table.groupby("duration_days")["n"].first() == 20).all()
     assert (table.ci_low <= table.share).all() and (table.share <= table.ci_high).all()
+
+
+def test_add_obstacles_majority_on_a_half_offset_grid():
+    import xarray as xr
+
+    from strandrisk.bathymetry import add_obstacles, distance_map_km
+
+    lat = lon = np.arange(0.0, 2.01, 0.125)  # obstacle grid: multiples of 1/8
+    ob = np.zeros((lat.size, lon.size), bool)
+    ob[:, 0] = True
+    obstacle = xr.DataArray(ob, coords={"lat": lat, "lon": lon}, dims=("lat", "lon"))
+    obstacles = xr.Dataset({"obstacle": obstacle, "distance_km": distance_map_km(obstacle)})
+    # data cells offset by half a cell (centres at odd sixteenths), no data east of 1.5
+    dlat = dlon = np.arange(-0.0625, 2.07, 0.125)
+    nodata = xr.DataArray(np.broadcast_to(dlon > 1.5, (dlat.size, dlon.size)),
+                          coords={"lat": dlat, "lon": dlon}, dims=("lat", "lon"))
+    out = add_obstacles(obstacles, nodata, "no data")
+    added = out["added_obstacle"].values
+    # cell centre 1.5 sits between data cells 1.4375 (data) and 1.5625 (none): mean 0.5
+    assert added[:, lon >= 1.5 - 1e-9].all() and not added[:, lon < 1.5 - 1e-9].any()
+    assert out["obstacle"].values[:, 0].all()
+    assert float(out["distance_km"].sel(lat=1.0, lon=1.25)) == pytest.approx(
+        0.25 * 111.195, rel=1e-3)
+    assert out.attrs["added_obstacle_cells"] == int(added.sum())
