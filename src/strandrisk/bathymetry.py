@@ -515,7 +515,7 @@ def _write_cache(ds: xr.Dataset, path: Path) -> None:
 def load_obstacles(region=None, *, resolution_deg: float = PAPER_RESOLUTION_DEG,
                    threshold_m: float = DEFAULT_THRESHOLD_M, elevation=None,
                    islands: bool | None = None, distance_pad_deg: float = 1.0,
-                   cache: bool = True) -> xr.Dataset:
+                   cache: bool = True, align_deg: float = 0.0) -> xr.Dataset:
     """Obstacle mask and distance map on a regular grid over ``region``.
 
     Parameters
@@ -535,6 +535,10 @@ def load_obstacles(region=None, *, resolution_deg: float = PAPER_RESOLUTION_DEG,
         ``distance_km``, so that the map is right near the region's edges (default 1).
     cache : bool
         Read/write the on-disk cache under `paths.CACHE_DIR`.
+    align_deg : float
+        Cell centres at ``align_deg + k * resolution_deg`` (default 0: multiples of the
+        step, as `grid.region_axes`); e.g. 1/16 puts a 1/8 degree grid on the cells of
+        CMEMS's 1/8 degree Mediterranean data, so that the solver sees the same cells.
 
     Returns
     -------
@@ -553,7 +557,10 @@ def load_obstacles(region=None, *, resolution_deg: float = PAPER_RESOLUTION_DEG,
     use_islands = (elevation is None) if islands is None else bool(islands)
     if not distance_pad_deg >= 0:
         raise ValueError(f"load_obstacles: distance_pad_deg must be >= 0, got {distance_pad_deg}")
-    lon, lat = region_axes(r, resolution_deg)
+    align = float(align_deg) % resolution_deg
+    lon, lat = region_axes((r.lon_min - align, r.lon_max - align, r.lat_min - align,
+                            r.lat_max - align), resolution_deg)
+    lon, lat = lon + align, lat + align
     if isinstance(elevation, (str, os.PathLike)):
         elevation = open_elevation(elevation)
     if elevation is None:
@@ -568,8 +575,10 @@ def load_obstacles(region=None, *, resolution_deg: float = PAPER_RESOLUTION_DEG,
     # grid padded by distance_pad_deg, as far as the data (and island mask) reach.
     k = int(round(distance_pad_deg / resolution_deg))
     # Same integer multiples of the step as grid.region_axes, so the cut is exact.
-    lon_p = (round(lon[0] / resolution_deg) + np.arange(-k, lon.size + k)) * resolution_deg
-    lat_p = (round(lat[0] / resolution_deg) + np.arange(-k, lat.size + k)) * resolution_deg
+    lon_p = ((round((lon[0] - align) / resolution_deg) + np.arange(-k, lon.size + k))
+             * resolution_deg + align)
+    lat_p = ((round((lat[0] - align) / resolution_deg) + np.arange(-k, lat.size + k))
+             * resolution_deg + align)
     keep_lon = np.ones(lon_p.size, dtype=bool)
     keep_lat = np.ones(lat_p.size, dtype=bool)
     for da in (raw, mask_da):
@@ -591,6 +600,7 @@ def load_obstacles(region=None, *, resolution_deg: float = PAPER_RESOLUTION_DEG,
     h = hashlib.sha256()
     h.update(json.dumps({"v": CACHE_VERSION, "region": list(r), "res": resolution_deg,
                          "thr": float(threshold_m), "islands": use_islands,
+                         **({"align": align} if align else {}),
                          "pad": [float(x) for x in rp]}).encode())
     if elevation is None:
         h.update(raw.attrs.get("source_member_sha256", "").encode())

@@ -185,11 +185,15 @@ class Scenario:
         from .bathymetry import add_obstacles, load_obstacles
 
         box = self.study_region if region is None else as_region(region)
-        ob = load_obstacles(box, resolution_deg=self.study_resolution_deg)
-        if self.ssh_paths:
-            land = self.source().truth["land"]
-            ob = add_obstacles(ob, land, "no geostrophic velocity in the SSH data")
-        return ob
+        if not self.ssh_paths:
+            return load_obstacles(box, resolution_deg=self.study_resolution_deg)
+        land = self.source().truth["land"]
+        # On the data's own cells when the grids match (the solver then regrids nothing).
+        step = float(land["lon"].values[1] - land["lon"].values[0])
+        align = float(land["lon"].values[0]) % step if np.isclose(
+            step, self.study_resolution_deg) else 0.0
+        ob = load_obstacles(box, resolution_deg=self.study_resolution_deg, align_deg=align)
+        return add_obstacles(ob, land, "no geostrophic velocity in the SSH data")
 
     def mission_settings(self) -> MissionSettings:
         """Mission generator settings of this scenario."""
