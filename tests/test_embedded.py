@@ -227,5 +227,6 @@ def test_extract_for_picks_the_region():
     assert embedded.extract_for("etopo") == embedded.ETOPO_FILE
     assert embedded.extract_for("etopo", (-150, -140, 20, 30)) == embedded.ETOPO_FILE
     assert embedded.extract_for("islands", (22, 28, 35, 41)) == embedded.MED_ISLAND_FILE
-    with pytest.raises(ValueError, match="outside every embedded islands extract"):
-        embedded.extract_for("islands", (0, 50, 0, 10))
+    # none holds it: the one it overlaps most (the caller refuses what lies outside)
+    assert embedded.extract_for("islands", (0, 50, 0, 40)) == embedded.MED_ISLAND_FILE
+    assert embedded.extract_for("etopo", (-170, -150, 10, 20)) == embedded.ETOPO_FILE

@@ -128,8 +128,8 @@ def test_med_obstacle_extracts_cover_the_aegean_islands():
         assert bool(ob["obstacle"].sel(lon=lon, lat=lat, method="nearest"))
     assert not bool(ob["obstacle"].sel(lon=25.5, lat=36.0, method="nearest"))
     assert int(ob["island"].sum()) > 0
-    with pytest.raises(ValueError, match="outside every embedded etopo extract"):
-        load_obstacles((50.0, 55.0, 10.0, 12.0), resolution_deg=0.125)
+    with pytest.raises(ValueError, match="outside the elevation data"):
+        load_obstacles((50.0, 55.0, 10.0, 12.0), resolution_deg=0.125, cache=False)
 
 
 def test_bad_ssh_inputs_are_one_line_errors(tmp_path):

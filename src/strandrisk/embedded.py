@@ -65,23 +65,26 @@ def _open(name: str) -> xr.Dataset:
 
 
 def extract_for(kind: str, region=None) -> str:
-    """The file name of the ``kind`` extract (``etopo``, ``islands``) holding ``region``.
+    """The file name of the ``kind`` extract (``etopo``, ``islands``) for ``region``.
 
-    Raises
-    ------
-    ValueError
-        One line when no embedded extract holds the region.
+    The extract that holds the region; when none does, the one it overlaps most (the
+    caller then refuses the part outside, e.g. `bathymetry.load_obstacles`: "outside
+    the elevation data"); the paper region's for ``None``.
     """
     if region is None:
         return _BY_REGION[kind][0][1]
     r = as_region(region)
+
+    def overlap(box: Region) -> float:
+        w = min(r.lon_max, box.lon_max) - max(r.lon_min, box.lon_min)
+        h = min(r.lat_max, box.lat_max) - max(r.lat_min, box.lat_min)
+        return max(w, 0.0) * max(h, 0.0)
+
     for box, name in _BY_REGION[kind]:
         if (r.lon_min >= box.lon_min - 1e-9 and r.lon_max <= box.lon_max + 1e-9
                 and r.lat_min >= box.lat_min - 1e-9 and r.lat_max <= box.lat_max + 1e-9):
             return name
-    have = "; ".join(f"{name}: {tuple(box)}" for box, name in _BY_REGION[kind])
-    raise ValueError(f"region {tuple(r)}: outside every embedded {kind} extract ({have}); "
-                     "pass your own elevation file")
+    return max(_BY_REGION[kind], key=lambda item: overlap(item[0]))[1]
 
 
 def load_etopo(region=None) -> xr.DataArray:
