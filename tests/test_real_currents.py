@@ -137,3 +137,22 @@ def test_add_obstacles_majority_on_a_half_offset_grid():
     assert float(out["distance_km"].sel(lat=1.0, lon=1.25)) == pytest.approx(
         0.25 * 111.195, rel=1e-3)
     assert out.attrs["added_obstacle_cells"] == int(added.sum())
+
+
+def test_med2005_obstacles_sit_on_the_data_cells():
+    from strandrisk.reachability import regrid_obstacles
+
+    cfg = scenario.from_preset("med2005")
+    ob = cfg.obstacles()
+    truth = cfg.source().truth
+    lon, lat = truth["lon"].values, truth["lat"].values
+    assert np.isin(np.round(ob["lon"].values, 6), np.round(lon, 6)).all()
+    assert np.isin(np.round(ob["lat"].values, 6), np.round(lat, 6)).all()
+    # the solver sees exactly these cells: regridding changes nothing
+    sub = truth.sel(lon=slice(20.0, 28.0), lat=slice(34.0, 41.0))
+    mine = ob["obstacle"].sel(lon=sub["lon"], lat=sub["lat"], method="nearest").values
+    np.testing.assert_array_equal(regrid_obstacles(ob, sub["lat"].values, sub["lon"].values),
+                                  mine)
+    # no velocity -> obstacle (the Black Sea lies outside the Mediterranean product)
+    assert bool(ob["obstacle"].sel(lon=34.0, lat=43.0, method="nearest"))
+    assert ob.attrs["added_obstacle_cells"] > 0
