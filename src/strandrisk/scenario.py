@@ -91,11 +91,14 @@ def check_preset(values: dict, name: str = "preset") -> None:
     ssh = values.get("ssh_paths") or ""
     if ssh:
         mixed = [k for k in SYNTHETIC_ONLY_KEYS if k in values]
-        mixed += [k for k in _FILE_KEYS if values.get(k)]
         if mixed:
             raise ValueError(f"{name}: key '{mixed[0]}' belongs to the synthetic ocean of the "
                              f"paper's region, but ssh_paths={ssh!r} sets real currents; "
                              "remove it")
+        other = [k for k in _FILE_KEYS if values.get(k)]
+        if other:
+            raise ValueError(f"{name}: key '{other[0]}' sets another current source, but "
+                             f"ssh_paths={ssh!r} sets real currents; give one of them")
         box, t0, t1 = _ssh_extent(resolve_data_path(ssh))
         if region is None:
             raise ValueError(f"{name}: key 'region' is needed with ssh_paths={ssh!r} (the "
