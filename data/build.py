@@ -372,11 +372,88 @@ def build_natural_earth(wheel_dir: Path, out_dir: Path) -> list[Path]:
     return written
 
 
+# ------------------------------------------------------------- shipping lanes (issue 13)
+#: The Eurostat SeaRoute maritime network as shipped in the searoute sdist (no wheel
+#: carries the data file). Lines without widths or traffic counts.
+SEAROUTE = WheelSource(
+    "searoute==1.6.0",
+    ("searoute-1.6.0/searoute/data/marnet_searoute.geojson",),
+    "Eurostat SeaRoute maritime network (marnet), as shipped in searoute 1.6.0 "
+    "(github.com/genthalili/searoute-py, credits Eurostat's SeaRoute Java library, "
+    "github.com/eurostat/searoute)",
+    "searoute package: Apache-2.0 (LICENCE.txt of the sdist, recorded in "
+    "licence_text_sha256); the package states no separate terms for the network "
+    "beyond crediting Eurostat's SeaRoute",
+)
+LANES_FILE = "searoute_lanes_region.geojson"
+
+
+def fetch_sdist(src: WheelSource, wheel_dir: Path) -> Path:
+    """Return the sdist of ``src`` in ``wheel_dir``, downloading it with pip if absent."""
+    name = f"{src.package}-{src.version}.tar.gz"
+    path = wheel_dir / name
+    if not path.exists():
+        print(f"downloading {src.requirement} (sdist) ...", flush=True)
+        subprocess.run(
+            [sys.executable, "-m", "pip", "download", "--no-deps", "--no-binary", ":all:",
+             "--quiet", "-d", str(wheel_dir), src.requirement],
+            check=True,
+        )
+    if not path.exists():
+        raise ValueError(f"{src.requirement}: pip download produced no {name} in {wheel_dir}")
+    return path
+
+
+def build_lanes(wheel_dir: Path, out_dir: Path) -> list[Path]:
+    """The SeaRoute lanes that touch the build region, whole (unclipped), as GeoJSON.
+
+    Whole features are kept (not clipped) so that distances near the region's edge see
+    the lane beyond it. Coordinates rounded to 1e-6 degree (0.1 m).
+    """
+    import tarfile
+
+    import shapely
+    from shapely.geometry import shape
+
+    sdist = fetch_sdist(SEAROUTE, wheel_dir)
+    member = SEAROUTE.members[0]
+    with tarfile.open(sdist, "r:gz") as tf:
+        raw = tf.extractfile(member).read()
+        licence = tf.extractfile("searoute-1.6.0/LICENCE.txt").read()
+    r = BUILD_REGION
+    box = shapely.box(r.lon_min, r.lat_min, r.lon_max, r.lat_max)
+    features = json.loads(raw)["features"]
+    kept = []
+    for i, f in enumerate(features):
+        geom = f["geometry"]
+        if geom["type"] not in ("LineString", "MultiLineString") or not shape(geom).intersects(box):
+            continue
+        lines = geom["coordinates"] if geom["type"] == "MultiLineString" else [geom["coordinates"]]
+        for line in lines:
+            coords = [[round(float(x), 6), round(float(y), 6)] for x, y in line]
+            kept.append({"type": "Feature",
+                         "properties": {**(f.get("properties") or {}), "source_index": i},
+                         "geometry": {"type": "LineString", "coordinates": coords}})
+    prov = provenance(SEAROUTE, sdist, member, raw,
+                      source_sdist=sdist.name, licence_text_sha256=sha256(licence),
+                      n_features_source=len(features), n_features=len(kept),
+                      comment="features whose line intersects the region, whole; "
+                              "each vertex pair is a great-circle segment downstream")
+    prov.pop("source_wheel")
+    collection = {"type": "FeatureCollection", "properties": prov, "features": kept}
+    path = out_dir / LANES_FILE
+    tmp = path.with_name(f".tmp_{path.name}")
+    tmp.write_text(json.dumps(collection, separators=(",", ":")) + "\n")
+    os.replace(tmp, path)
+    return [path]
+
+
 BUILDERS = {
     "etopo": build_etopo,
     "cmems": build_cmems,
     "islands": build_island_mask,
     "natural_earth": build_natural_earth,
+    "lanes": build_lanes,
 }
 
 

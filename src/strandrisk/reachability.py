@@ -61,7 +61,7 @@ import jax.numpy as jnp
 import numpy as np
 import xarray as xr
 
-from . import schemes
+from . import hazard_cost, schemes
 from .grid import M_PER_DEG, axis_step
 from .schema import (
     LAT,
@@ -311,7 +311,7 @@ _KERNEL_COMPILER_OPTIONS = {
 @functools.partial(jax.jit, static_argnames=("scheme", "rk_order", "policy"),
                    compiler_options=_KERNEL_COMPILER_OPTIONS)
 def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_cap, j_high,
-                ueff, cfl, *, scheme, rk_order, policy=True):
+                ueff, cfl, hazard_rate=None, hazard_t=None, *, scheme, rk_order, policy=True):
     """Backward MTR from ``save_t[-1]``; returns TTR (h), J (h) and the policy slopes.
 
     ``policy`` (static) False: no slopes (None in their place), TTR and J only.
@@ -349,8 +349,9 @@ def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_c
 
     k = schemes.HALF_WIDTH[scheme]
     win = _window_shape(obstacle.shape)
+    cost_at = hazard_cost.running_cost_at(hazard_rate, hazard_t)  # None: no running cost
 
-    def rate(P, vx, vy, masks, tgt, obs, inv_dx_):
+    def rate(P, vx, vy, masks, tgt, obs, inv_dx_, lc=None):
         """dJ/dtau from the padded J ``P``; ``obs`` None: no obstacle cell in there."""
         px_m, px_p, qy_m, qy_p = _slopes(P, vx, vy, masks, inv_dx_, inv_dy, ueff, scheme)
         p = 0.5 * (px_m + px_p)
@@ -359,7 +360,7 @@ def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_c
         # Local Lax-Friedrichs: alpha_i >= |dH/dp_i| = |v_i - ueff p_i/|p|| <= |v_i| + ueff.
         diss = (0.5 * (jnp.abs(vx) + ueff) * (px_p - px_m)
                 + 0.5 * (jnp.abs(vy) + ueff) * (qy_p - qy_m))
-        dj = jnp.where(tgt, -1.0, ham + diss)  # l = -1 in T
+        dj = jnp.where(tgt, -1.0, hazard_cost.with_running_cost(ham + diss, lc))  # l = -1 in T
         return dj if obs is None else jnp.where(obs, 0.0, dj)
 
     def policy_slopes(P, vx, vy, masks, off, inv_dx_):
@@ -403,8 +404,9 @@ def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_c
                 masks = _wall_masks(obstacle | (J > j_high), k, 1)
             for st in range(rk_order):
                 vx, vy = currents_at(t_end - (tau + c_rk[st] * dtau))
+                lc = cost_at(t_end - (tau + c_rk[st] * dtau))  # l = w h outside T
                 dj = rate(_padded(J, k), vx, vy, masks, target, obstacle if walled else None,
-                          inv_dx)
+                          inv_dx, lc)
                 # The convex combination of two constrained fields is constrained: no
                 # second post (a ``minimum`` after it splits XLA's fusion, 2-10x slower).
                 J = a_rk[st] * base + b_rk[st] * post(J + dtau * dj)
@@ -426,9 +428,11 @@ def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_c
             masks = _wall_masks(cut(obstacle | (J > j_high)), k, 1)
             for st in range(rk_order):
                 vx, vy = currents_at(t_end - (tau + c_rk[st] * dtau))
+                lc = cost_at(t_end - (tau + c_rk[st] * dtau))  # l = w h outside T
                 P = _padded(J, k)
-                dj = rate(P, vx, vy, None, target, None, inv_dx)
-                dj_w = rate(cut_padded(P, k), cut(vx), cut(vy), masks, tgt_w, obs_w, inv_dx_w)
+                dj = rate(P, vx, vy, None, target, None, inv_dx, lc)
+                dj_w = rate(cut_padded(P, k), cut(vx), cut(vy), masks, tgt_w, obs_w, inv_dx_w,
+                            hazard_cost.cut_cost(cut, lc))
                 J_w = a_rk[st] * base_w + b_rk[st] * jnp.where(
                     obs_w, j_cap, jnp.minimum(cut(J) + dtau * dj_w, j_cap))
                 J = a_rk[st] * base + b_rk[st] * post(J + dtau * dj)
@@ -549,7 +553,8 @@ def _window(currents, t_start, t_end):
 
 def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles=None,
               disturbance_mps: float = 0.0, t_start=None, t_end=None,
-              settings: SolverSettings | None = None, policy: bool = True) -> xr.Dataset:
+              settings: SolverSettings | None = None, policy: bool = True,
+              hazard=None, hazard_weight: float = 0.0) -> xr.Dataset:
     """Backward HJ-MTR from ``t_end`` to ``t_start`` on the grid of ``currents``.
 
     Parameters
@@ -612,11 +617,13 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
                          f"got {target!r}") from None
     if not t_r > 0:
         raise ValueError(f"solve_mtr: target radius must be > 0, got {t_r}")
+    w_hazard = hazard_cost.check_weight(hazard, hazard_weight)
     t0, t1, cur = _window(currents, t_start, t_end)
     cur = _refined(cur, s.refine)
     lat = cur[LAT].values.astype(np.float64)
     lon = cur[LON].values.astype(np.float64)
     dlon, dlat = axis_step(lon, name=LON), axis_step(lat, name=LAT)
+    hz = None if hazard is None else hazard_cost.solver_hazard(hazard, lat, lon, t0, t1)
     if not (lon[0] <= t_lon <= lon[-1] and lat[0] <= t_lat <= lat[-1]):
         raise ValueError(f"solve_mtr: target ({t_lon}, {t_lat}) is outside the box "
                          f"lon {lon[0]}..{lon[-1]}, lat {lat[0]}..{lat[-1]}")
@@ -661,9 +668,12 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
     # (+1 s outside the frozen cells, so that J <= 0 at t_end exactly on the target.)
     g0 = np.where(target_mask, 0.0, np.maximum(dist_deg - t_r, 0.0) * M_PER_DEG
                   / (u_max_mps + v_max) + 1.0).astype(np.float32)
+    budget_s = w_hazard * span_s  # hazard: J <= budget is the reachable set (hazard_cost)
+    g0 = hazard_cost.raise_terminal(g0, target_mask, budget_s)
     # The obstacle cap, and the threshold above every obstacle-free value (J <= max g0).
     j_cap = float(2.0 * g0.max() + span_s + 3600.0)
     j_high = float(g0.max() + 0.25 * (j_cap - g0.max()))
+    j_cap, j_high = hazard_cost.raise_caps(j_cap, j_high, budget_s)
     inv_dx = 1.0 / (dlon * M_PER_DEG * np.cos(np.deg2rad(lat)))[:, None]
     inv_dy = 1.0 / (dlat * M_PER_DEG)
 
@@ -677,7 +687,8 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
         np.asarray(field_s, f32), np.asarray(save_s, f32), np.asarray(inv_dx, f32),
         f32(inv_dy), target_mask, obstacle, g0,
         f32(j_cap), f32(j_high), f32(u_max_mps - disturbance_mps), f32(s.cfl),
-        scheme=s.scheme, rk_order=s.rk_order, policy=bool(policy))
+        *(() if w_hazard == 0 else (np.float32(w_hazard) * hz[0], hz[1])),
+        scheme=s.scheme, rk_order=s.rk_order, policy=bool(policy) or hz is not None)
     dims = (TIME, LAT, LON)
     variables = {
         "ttr_h": (dims, np.asarray(ttr_h),
@@ -686,6 +697,12 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
                   {"units": "h", "long_name": "J*: arrival time minus t_end where <= 0; "
                    "+inf in obstacles and inescapable cells"}),
     }
+    if hz is not None:  # cost_h, hazard_h and the cost-optimal route's ttr_h
+        variables.update(hazard_cost.hazard_variables(
+            ttr_h, value_h, gxs, gys, weight=w_hazard, budget_s=budget_s, u=u_arr, v=v_arr,
+            field_s=field_s, save_s=save_s, inv_dx=inv_dx, inv_dy=inv_dy,
+            target=target_mask, hazard_h_in=hz[0], hazard_t=hz[1],
+            ueff=u_max_mps - disturbance_mps, cfl=s.cfl, dims=dims))
     if policy:
         variables["dvalue_dx"] = (dims, np.asarray(gxs), {
             "units": "s m-1", "long_name": "eastward slope of J* for the policy"})
@@ -702,6 +719,7 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
             "u_max_mps": float(u_max_mps), "disturbance_mps": float(disturbance_mps),
             "obstacles": int(obstacles is not None), "t_end": str(t1),
             "substeps_per_save": int(n_sub),
+            **({} if hz is None else hazard_cost.hazard_attrs(hazard, w_hazard, budget_s)),
             **{f"solver_{k}": v for k, v in asdict(s).items()},
         },
     )
