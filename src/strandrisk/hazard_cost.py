@@ -95,7 +95,7 @@ def _field_at(f, f_t, t):
 
 
 def running_cost_at(rate, rate_t):
-    """``t -> w h(x, t)`` (1/s... i.e. seconds of cost per second) inside the kernel, or None."""
+    """``t -> w h(x, t)`` (seconds of cost per second) inside the kernel, or None."""
     if rate is None:
         return lambda t: None
     return functools.partial(_field_at, rate, rate_t)
@@ -111,11 +111,15 @@ def cut_cost(cut, lc):
     return None if lc is None else cut(lc)
 
 
-def raise_terminal(g0, target_mask, budget_s):
-    """Terminal cost raised by the budget ``B`` outside the target (see the module doc)."""
+def raise_terminal(g0, target_mask, budget_s, ramp):
+    """Terminal cost raised by the budget ``B`` outside the target (see the module doc).
+
+    ``ramp``: distance outside the disc in units of the ramp width; ``B min(1, ramp)``.
+    """
     if budget_s <= 0:
         return g0
-    return np.where(target_mask, g0, g0 + np.float32(budget_s)).astype(np.float32)
+    lift = np.float32(budget_s) * np.clip(ramp, 0.0, 1.0).astype(np.float32)
+    return np.where(target_mask, g0, g0 + lift).astype(np.float32)
 
 
 def raise_caps(j_cap, j_high, budget_s):
@@ -129,7 +133,11 @@ def raise_caps(j_cap, j_high, budget_s):
 @jax.jit
 def _hazard_hours_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, free, gx, gy,
                          h, h_t, ueff, cfl):
-    """Hours in hazard along the feedback, (ns, ny, nx), backward from ``save_t[-1]``."""
+    """Hours in hazard and arrival (0..1) along the feedback, (ns, ny, nx) each.
+
+    Backward from ``save_t[-1]``: ``H`` (s) with source ``h``, ``A`` (1 in the target,
+    0 elsewhere at ``t_end``) without one: ``A >= 1/2`` where the route arrives in time.
+    """
     t_end = save_t[-1]
     interval = save_t[1] - save_t[0]
     rate_max = jnp.max((jnp.abs(u) + ueff) * inv_dx + (jnp.abs(v) + ueff) * inv_dy)
@@ -138,7 +146,7 @@ def _hazard_hours_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, free, gx
     ns = save_t.shape[0]
 
     def upwind(H, ok, f, axis, inv):
-        """f * (downstream difference): zero gradient at unsafe neighbours and edges."""
+        """Upwind ``f dH/dn`` (downstream side): zero gradient at unsafe cells and edges."""
         pad = [(0, 0), (0, 0)]
         pad[axis] = (1, 1)
         Hp = jnp.pad(H, pad, mode="edge")
@@ -150,8 +158,8 @@ def _hazard_hours_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, free, gx
         prv = jnp.where(jax.lax.slice_in_dim(okp, 0, n, axis=axis), prv, H)
         return jnp.where(f > 0, f * (nxt - H), f * (H - prv)) * inv
 
-    def interval_step(H, j):
-        def sub(i, H):
+    def interval_step(HA, j):
+        def sub(i, HA):
             tau = (ns - 1 - j).astype(jnp.float32) * interval + i.astype(jnp.float32) * dtau
             t = t_end - tau
             # Slopes linear in time between saves j - 1 and j (as the controller reads them).
@@ -165,19 +173,24 @@ def _hazard_hours_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, free, gx
             fx = vx - jnp.where(norm > 1e-9, ueff * sx / safe, 0.0)
             fy = vy - jnp.where(norm > 1e-9, ueff * sy / safe, 0.0)
             ok = free[j - 1]
+            H, A = HA
             dH = upwind(H, ok, fx, 1, inv_dx) + upwind(H, ok, fy, 0, inv_dy)
-            H = H + dtau * (dH + _field_at(h, h_t, t))
-            return jnp.where(target | ~ok, 0.0, H)
+            dA = upwind(A, ok, fx, 1, inv_dx) + upwind(A, ok, fy, 0, inv_dy)
+            H = jnp.where(target | ~ok, 0.0, H + dtau * (dH + _field_at(h, h_t, t)))
+            A = jnp.where(target, 1.0, jnp.where(ok, A + dtau * dA, 0.0))
+            return H, A
 
-        def advance(H):
-            return jax.lax.fori_loop(0, n_sub, sub, H)
+        def advance(HA):
+            return jax.lax.fori_loop(0, n_sub, sub, HA)
 
-        out = H
-        H = jax.lax.cond(j > 0, advance, lambda H: H, H)
-        return H, out
+        out = HA
+        HA = jax.lax.cond(j > 0, advance, lambda HA: HA, HA)
+        return HA, out
 
-    return jax.lax.scan(interval_step, jnp.zeros(target.shape, jnp.float32),
-                        jnp.arange(ns), reverse=True)[1] / 3600.0
+    zeros = jnp.zeros(target.shape, jnp.float32)
+    hours, arrives = jax.lax.scan(interval_step, (zeros, jnp.where(target, 1.0, zeros)),
+                                  jnp.arange(ns), reverse=True)[1]
+    return hours / 3600.0, arrives
 
 
 def hazard_variables(ttr_h, value_h, gxs, gys, *, weight, budget_s, u, v, field_s, save_s,
@@ -189,7 +202,7 @@ def hazard_variables(ttr_h, value_h, gxs, gys, *, weight, budget_s, u, v, field_
     f32 = np.float32
     value_h = np.asarray(value_h)
     free = np.isfinite(value_h)
-    hours = np.asarray(_hazard_hours_kernel(
+    hours, arrives = (np.asarray(x) for x in _hazard_hours_kernel(
         u, v, np.asarray(field_s, f32), np.asarray(save_s, f32), np.asarray(inv_dx, f32),
         f32(inv_dy), target, jnp.asarray(free), gxs, gys, jnp.asarray(hazard_h_in),
         np.asarray(hazard_t, f32), f32(ueff), f32(0.9)))
@@ -198,7 +211,9 @@ def hazard_variables(ttr_h, value_h, gxs, gys, *, weight, budget_s, u, v, field_
         ttr = np.asarray(ttr_h)
         cost = ttr.copy()
     else:
-        reach = free & (value_h * 3600.0 <= budget_s)
+        # The route's own arrival decides (the budget's ramp lowers J just outside the
+        # reachable set, so ``J <= B`` would admit a band there).
+        reach = free & (value_h * 3600.0 <= budget_s) & (arrives >= 0.5)
         cost = np.where(reach, np.maximum(left_h + value_h, 0.0), np.nan).astype(f32)
         ttr = np.where(reach, np.clip(cost - weight * hours, 0.0, None), np.nan).astype(f32)
     haz = np.where(np.isfinite(ttr), np.clip(hours, 0.0, None), np.nan).astype(f32)

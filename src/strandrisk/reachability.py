@@ -85,6 +85,8 @@ __all__ = [
     "SolutionController",
 ]
 
+RAMP = 6.0  # hazard: cells over which the terminal budget ramps up (hazard_cost)
+
 _ACCURACY = {
     "low": ("first", 1),
     "medium": ("weno3", 2),
@@ -669,7 +671,7 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
     g0 = np.where(target_mask, 0.0, np.maximum(dist_deg - t_r, 0.0) * M_PER_DEG
                   / (u_max_mps + v_max) + 1.0).astype(np.float32)
     budget_s = w_hazard * span_s  # hazard: J <= budget is the reachable set (hazard_cost)
-    g0 = hazard_cost.raise_terminal(g0, target_mask, budget_s)
+    g0 = hazard_cost.raise_terminal(g0, target_mask, budget_s, (dist_deg - t_r) / (RAMP * h))
     # The obstacle cap, and the threshold above every obstacle-free value (J <= max g0).
     j_cap = float(2.0 * g0.max() + span_s + 3600.0)
     j_high = float(g0.max() + 0.25 * (j_cap - g0.max()))
