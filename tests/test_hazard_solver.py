@@ -98,24 +98,25 @@ def test_refracted_route_crosses_the_edge_at_the_snell_point(still):
             assert abs(x_cross - x_star) < 0.3 * abs(x_star - x_straight)
 
 
-def window_hazard(ds, t1_h, t2_h, eps_s=1.0):
-    """Hazard 1 everywhere during [t1, t2] (hours after T0), 0 outside (1 s ramps)."""
-    eps = np.timedelta64(int(eps_s * 1e9), "ns")
-    t1 = T0 + np.timedelta64(int(t1_h * 3600), "s")
-    t2 = T0 + np.timedelta64(int(t2_h * 3600), "s")
-    times = np.array([T0, t1 - eps, t1 + eps, t2 - eps, t2 + eps, ds.time.values[-1]])
-    vals = np.array([0, 0, 1, 1, 0, 0], np.float32)
-    shape = (1, ds.sizes["lat"], ds.sizes["lon"])
-    return xr.DataArray(vals[:, None, None] * np.ones(shape, np.float32),
-                        dims=("time", "lat", "lon"),
-                        coords={"time": times, "lat": ds.lat.values, "lon": ds.lon.values},
-                        name="hazard")
+#: One hazard time axis (every 15 min) for the time-varying tests: one compile for all.
+HT_H = np.arange(0.0, 72.01, 0.25)
+
+
+def timed_hazard(ds, h_t):
+    """A (time, lat, lon) hazard on `HT_H` from an array of shape (len(HT_H), ny, nx)."""
+    return xr.DataArray(np.broadcast_to(h_t, (HT_H.size, ds.sizes["lat"], ds.sizes["lon"]))
+                        .astype(np.float32), dims=("time", "lat", "lon"),
+                        coords={"time": T0 + (HT_H * 3600).astype("timedelta64[s]"),
+                                "lat": ds.lat.values, "lon": ds.lon.values}, name="hazard")
 
 
 def test_uniform_hazard_in_a_time_window_adds_w_times_the_overlap(still):
     plain = solve_mtr(still, TARGET, u_max_mps=U)
-    t1, t2, w = 10.0, 30.0, 1.5
-    sol = solve_mtr(still, TARGET, u_max_mps=U, hazard=window_hazard(still, t1, t2),
+    # On [t1, t2] with t1, t2 midway between samples: the linear ramps are symmetric
+    # about them, so the hazard's integral over a trip is the overlap (to < 0.03 h).
+    t1, t2, w = 10.125, 30.125, 1.5
+    on = ((HT_H >= t1) & (HT_H <= t2)).astype(np.float32)[:, None, None]
+    sol = solve_mtr(still, TARGET, u_max_mps=U, hazard=timed_hazard(still, on),
                     hazard_weight=w)
     t_h = (sol.time.values - T0) / np.timedelta64(1, "h")
     ttr0 = plain.ttr_h.values
@@ -162,7 +163,7 @@ def test_more_weight_never_adds_hazard_hours_or_reachable_starts(still):
         assert (ra & ~rb).sum() <= 0.05 * ra.sum()
 
 
-def test_ship_zone_crossing_is_timed_like_the_brute_force_departure_delay():
+def test_ship_zone_crossing_is_timed_like_the_brute_force_departure_delay(still):
     """A ship's zone passes the route's crossing of its lane: 1-D in y (uniform in x).
 
     A zone moving along the lane (x) blocks the crossing for the time it covers it:
@@ -170,16 +171,11 @@ def test_ship_zone_crossing_is_timed_like_the_brute_force_departure_delay():
     and crossing at full speed are then the candidate strategies: the brute force over
     departure delays (on the same gridded hazard: nearest cell in y, linear in time).
     """
-    times = (T0, T0 + np.timedelta64(3, "D"), np.timedelta64(6, "h"))
-    ds = analytic.uniform_current(0.0, 0.0, region=(-0.1, 0.1, -1.0, 1.0),
-                                  resolution_deg=RES, times=times)
+    ds = still
     r, ts, half, w = 0.2, 20.0, 6.0, 4.0  # deg, h, h, weight
-    ht = np.arange(0.0, 72.01, 0.25)
-    lat, lon = ds.lat.values, ds.lon.values
+    ht, lat = HT_H, ds.lat.values
     h = ((np.abs(lat[None, :]) <= r) & (np.abs(ht[:, None] - ts) <= half)).astype(np.float32)
-    hz = xr.DataArray(np.repeat(h[:, :, None], lon.size, axis=2), dims=("time", "lat", "lon"),
-                      coords={"time": T0 + (ht * 3600).astype("timedelta64[s]"), "lat": lat,
-                              "lon": lon}, name="hazard")
+    hz = timed_hazard(ds, h[:, :, None])
     target = (0.0, 0.6, 0.1)
     plain = solve_mtr(ds, target, u_max_mps=U)
     sol = solve_mtr(ds, target, u_max_mps=U, hazard=hz, hazard_weight=w)
@@ -193,9 +189,10 @@ def test_ship_zone_crossing_is_timed_like_the_brute_force_departure_delay():
 
     for y0, timed in ((-0.8, True), (-0.7, True), (-0.6, True), (-0.5, True), (-0.4, False)):
         t_go = (target[1] - target[2] - y0) / deg_h  # the straight full-speed trip, h
-        s = np.linspace(0.0, t_go, 4001)
-        delays = np.arange(0.0, 40.0, 0.01)
-        costs = [d + t_go + w * h_at(y0 + deg_h * s, d + s).mean() * t_go for d in delays]
+        s = np.linspace(0.0, t_go, 2001)[None, :]
+        delays = np.arange(0.0, 40.0, 0.02)[:, None]
+        costs = delays[:, 0] + t_go + w * h_at(y0 + deg_h * s, delays + s).mean(axis=1) * t_go
+        delays = delays[:, 0]
         k = int(np.argmin(costs))
         got = sol.sel(lon=0.0, lat=y0, method="nearest").isel(time=0)
         ttr0 = float(plain.ttr_h.sel(lon=0.0, lat=y0, method="nearest").isel(time=0))

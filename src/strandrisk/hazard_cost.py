@@ -16,11 +16,20 @@ cost, and a route that misses the target (``J = w int h + g(x(t_end))``) could t
 look cheaper than one that reaches it. The terminal cost outside the target is
 therefore raised by the budget ``B = w (t_end - t_start)``, an upper bound of
 ``w H_h`` for any route in the horizon (``h <= 1``): every route that reaches
-(``J <= B``) beats every route that misses (``J >= B + 1 s``), so the cost-optimal
-route reaches the target whenever it can, and the reachable set is ``{J <= B}`` --
-the same set for every weight (what the monotonicity test checks). ``w = 0`` gives
+(``J <= B``) beats every route that misses by more than the ramp (``J >= B + 1 s``),
+so the cost-optimal route reaches the target whenever it can, and the reachable set
+is the same for every weight (what the monotonicity test checks). ``w = 0`` gives
 ``B = 0``: the plain solve, bit for bit. The obstacle cap and the "unsafe" threshold
 are raised by the same bound (no obstacle-free value exceeds ``max g + B + w span``).
+
+The jump of ``B`` at the edge of the reachable set is what a grid smears: a bare jump
+(budget outside every target cell) spoiled the cost of starts arriving up to ~6 h
+before ``t_end`` by up to 36 h in the time-window test; the budget therefore ramps up
+over `strandrisk.reachability.RAMP` (6) cells outside the disc (error confined to
+arrivals within ~3 h of ``t_end``, max 7 h there). The ramp lowers ``J`` just outside
+the reachable set, so reachability is not read off ``J <= B``: a start counts as
+reachable where its cost-optimal route arrives by ``t_end`` (the arrival indicator
+transported with the hours below) and ``J <= B``.
 
 Hours in hazard. ``hazard_h`` is transported along the optimal feedback
 ``f* = v - u_eff grad J / |grad J|`` (the policy slopes the solver saves, linear in

@@ -581,6 +581,16 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
         `plan_from_solution` needs (default). False returns the value function and the
         TTR map only -- what a TTR figure needs, and what hj_reachability computes
         (about 25 % less time with obstacles, half the memory).
+    hazard : xr.DataArray or xr.Dataset, optional
+        A soft hazard in [0, 1] (`strandrisk.hazards`: ``hazard`` on ("lat", "lon") or
+        ("time", "lat", "lon"); on this grid, or on a regular grid covering it, then
+        bilinear). A time-varying one must cover the horizon (linear in time).
+    hazard_weight : float
+        ``w >= 0``: an hour in full hazard costs ``1 + w`` hours (a running cost
+        outside the target, `strandrisk.hazard_cost`). 0 (default): the plain solve,
+        bit for bit. With a hazard, ``cost_h`` and ``hazard_h`` are added and ``ttr_h``
+        is the travel time of the cost-optimal route. A new hazard field or weight of
+        the same shape reuses the compiled kernels.
 
     Returns
     -------
@@ -596,7 +606,9 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
     ValueError
         Before any compilation, on NaN in the currents, ``u_max_mps <= 0``, a
         disturbance outside ``[0, u_max)``, a horizon outside the currents, or a target
-        outside the box, inside an obstacle, or smaller than one cell.
+        outside the box, inside an obstacle, or smaller than one cell; a negative or
+        NaN ``hazard_weight``, a weight without a hazard, or a hazard with NaN, outside
+        [0, 1], on a grid that does not cover the box or not covering the horizon.
     """
     s = settings or SolverSettings()
     # (NaN is checked below on the plain arrays: xarray's isnull costs ~10 ms per solve;
