@@ -277,3 +277,36 @@ def test_hj_controller_switches_to_the_new_forecast_at_its_issue_time(small_worl
     # A window that holds no new issue keeps one plan.
     q = ctrl.plan(np.datetime64("2022-01-03T00", "s"), t_ref)
     assert np.isinf(float(q.switch_s))
+
+
+def test_hazard_mtr_and_exposure_records(small_world, tmp_path):
+    from strandrisk import hazards
+
+    source, obstacles, missions = small_world
+    missions = missions.isel(mission=slice(0, 2))
+    lat, lon = obstacles.lat.values, obstacles.lon.values
+    band = xr.DataArray(((np.abs(lat - 32.3) < 0.3)[:, None] * np.ones(lon.size))
+                        .astype(np.float32), dims=("lat", "lon"),
+                        coords={"lat": lat, "lon": lon}, name="hazard")
+    hz = hazards.hazard_dataset(hazards.hazard_from_raster(band, name="band"))
+    settings = bm.BenchmarkSettings(controllers=("MTR", "Hazard-MTR-w5", "Hazard-MTR"),
+                                    forecast_hours=48.0, hazard_weight=0.0)
+    df = bm.run_benchmark(missions, source, obstacles, tmp_path / "hz", preset="test",
+                          settings=settings, progress=False, hazard=hz)
+    for col in ("band_h", "band_km", "hazard_h", "hazard_km"):
+        assert col in df and df[col].notna().all() and (df[col] >= 0).all()
+    flown_h = (df.end_time - missions.t_start.to_series().reindex(df.mission).values
+               ).dt.total_seconds().to_numpy() / 3600.0
+    assert (df.band_h.to_numpy() <= flown_h + 1e-9).all()
+    # km inside <= the most a vessel can sail in those hours (thrust + 0.3 m/s current)
+    assert (df.band_km <= df.band_h * 3600 * 0.45 / 1000 + 1e-6).all()
+    # weight 0 ("Hazard-MTR" with hazard_weight=0) flies exactly MTR (shared solves)
+    mtr, h0 = df[df.controller == "MTR"], df[df.controller == "Hazard-MTR"]
+    np.testing.assert_array_equal(mtr.end_lon.to_numpy(), h0.end_lon.to_numpy())
+    np.testing.assert_array_equal(mtr.band_h.to_numpy(), h0.band_h.to_numpy())
+    assert (h0.n_solves == 0).all()
+    with pytest.raises(ValueError, match="unknown controller"):
+        bm.BenchmarkSettings(controllers=("Hazard-MTR-w-1",))
+    meets = hazards.route_meets_hazard(hz, missions.start_lon.values, missions.start_lat.values,
+                                       missions.target_lon.values, missions.target_lat.values)
+    assert meets["band"].dtype == bool and meets["band"].shape == (missions.sizes["mission"],)

@@ -68,6 +68,7 @@ class BenchmarkSettings:
     u_max_mps: float = 0.1
     dt_s: float = 600.0  # act every 10 minutes
     forecast_hours: float = 120.0  # 5-day forecasts, replanned daily
+    hazard_weight: float = 1.0  # the weight of "Hazard-MTR" (strandrisk.hazard_cost)
 
     def __post_init__(self):
         for name in self.controllers:
@@ -94,8 +95,13 @@ def _box(m: dict) -> Region:
     return Region(m["box_lon_min"], m["box_lon_max"], m["box_lat_min"], m["box_lat_max"])
 
 
+def _crop(ds, box, pad):
+    return ds.sel(lon=slice(box.lon_min - pad, box.lon_max + pad),
+                  lat=slice(box.lat_min - pad, box.lat_max + pad))
+
+
 def fly_mission(mission: dict, settings: BenchmarkSettings, source, obstacles: xr.Dataset,
-                *, save_every: int | None = None) -> dict:
+                *, save_every: int | None = None, hazard: xr.Dataset | None = None) -> dict:
     """Fly every controller of ``settings`` on one mission.
 
     Parameters
@@ -109,6 +115,9 @@ def fly_mission(mission: dict, settings: BenchmarkSettings, source, obstacles: x
         Obstacles with ``distance_km`` over (at least) the mission box.
     save_every : int, optional
         Keep trajectories every this many steps (for plots).
+    hazard : xr.Dataset, optional
+        Hazard layers (`strandrisk.hazards`) over (at least) the box: Hazard-MTR plans
+        with them.
 
     Returns
     -------
@@ -127,8 +136,10 @@ def fly_mission(mission: dict, settings: BenchmarkSettings, source, obstacles: x
     t_end = np.datetime64(mission["t_final"], "s")
     target = (mission["target_lon"], mission["target_lat"], mission["target_radius_deg"])
     truth = source.hindcast(t0, t_end, box)
+    hz = None if hazard is None else _crop(hazard, box, pad + 0.1)
     cache = SolveCache(source, box, target, obs, u_max_mps=settings.u_max_mps,
-                       forecast_hours=settings.forecast_hours)
+                       forecast_hours=settings.forecast_hours, hazard=hz,
+                       hazard_weight=settings.hazard_weight)
     dmap: DistanceMap = distance_map(obs)
     flown = {}
     for name in settings.controllers:
@@ -145,12 +156,30 @@ def fly_mission(mission: dict, settings: BenchmarkSettings, source, obstacles: x
     return flown
 
 
+def hazard_exposure(res: xr.Dataset, hazard: xr.Dataset) -> dict:
+    """Hours and km inside each hazard layer of one vessel's run (until its end time)."""
+    from .hazards import exposure
+
+    r = res.isel(particle=0)
+    t = r["traj_time"].values
+    lon = np.where(t <= r["end_time"].values, r["traj_lon"].values, np.nan)
+    lat = np.where(t <= r["end_time"].values, r["traj_lat"].values, np.nan)
+    return {k: float(v[0]) for k, v in exposure(hazard, lon[None, :], lat[None, :], t).items()}
+
+
 def run_mission(mission: dict, settings: BenchmarkSettings, source,
-                obstacles: xr.Dataset) -> list[dict]:
-    """`fly_mission`, reduced to one record per controller (the results-store rows)."""
+                obstacles: xr.Dataset, hazard: xr.Dataset | None = None) -> list[dict]:
+    """`fly_mission`, reduced to one record per controller (the results-store rows).
+
+    With ``hazard``, each record also holds ``<layer>_h`` and ``<layer>_km``: the hours
+    and the distance sailed inside each layer (value >= 0.5; `strandrisk.hazards.exposure`
+    on the 10-minute track).
+    """
     records = []
     for name, (res, planning, simulating, n_solves) in fly_mission(
-            mission, settings, source, obstacles).items():
+            mission, settings, source, obstacles, hazard=hazard,
+            save_every=None if hazard is None else 1).items():
+        extra = {} if hazard is None else hazard_exposure(res, hazard)
         r = res.isel(particle=0)
         records.append({
             MISSION: int(mission[MISSION]), "controller": name,
@@ -161,6 +190,7 @@ def run_mission(mission: dict, settings: BenchmarkSettings, source,
             "time_near_obstacle_h": float(r["time_near_obstacle_h"]),
             "thrust_integral_m": float(r["thrust_integral_m"]),
             "planning_s": planning, "simulate_s": simulating, "n_solves": n_solves,
+            **extra,
         })
     return records
 
@@ -169,7 +199,7 @@ class ResultsStore:
     """A folder of per-mission record files; see the module docstring."""
 
     def __init__(self, path, *, preset: str, settings: BenchmarkSettings,
-                 missions: xr.Dataset):
+                 missions: xr.Dataset, hazard: xr.Dataset | None = None):
         self.path = Path(path)
         self.records_dir = self.path / "records"
         self.meta = {
@@ -177,6 +207,8 @@ class ResultsStore:
             "settings": dataclasses.asdict(settings),
             "missions": _mission_hash(missions),
             "code_version": code_version(),
+            **({} if hazard is None else {"hazard": hashlib.sha256(
+                np.ascontiguousarray(hazard["hazard"].values).tobytes()).hexdigest()[:16]}),
         }
         meta_path = self.path / "store.json"
         if meta_path.is_file():
@@ -234,11 +266,13 @@ def load_results(path) -> pd.DataFrame:
             timing = times.get((r[MISSION], r["controller"]), {})
             r.update({k: timing.get(k, r.get(k, np.nan)) for k in TIMING_COLUMNS})
         rows.extend(recs)
-    df = pd.DataFrame(rows, columns=list(RECORD_COLUMNS))
+    extra = sorted({k for r in rows for k in r} - set(RECORD_COLUMNS))  # hazard exposure
+    df = pd.DataFrame(rows, columns=list(RECORD_COLUMNS) + extra)
     df["end_time"] = pd.to_datetime(df["end_time"])
     order = {n: i for i, n in enumerate(CONTROLLERS)}
-    df = df.sort_values([MISSION, "controller"], key=lambda s: s.map(order) if
-                        s.name == "controller" else s).reset_index(drop=True)
+    df = df.sort_values([MISSION, "controller"], key=lambda s: s.map(
+        lambda n: (order.get(n, len(order)), n)) if s.name == "controller" else s
+                        ).reset_index(drop=True)
     return df
 
 
@@ -307,7 +341,8 @@ def example_mission(results: pd.DataFrame, missions: xr.Dataset) -> dict:
 
 def run_benchmark(missions: xr.Dataset, source, obstacles: xr.Dataset, results, *,
                   preset: str = "custom", settings: BenchmarkSettings = BenchmarkSettings(),
-                  client=None, progress: bool = True) -> pd.DataFrame:
+                  client=None, progress: bool = True,
+                  hazard: xr.Dataset | None = None) -> pd.DataFrame:
     """Fly every (mission, controller) pair, resuming from ``results``.
 
     Parameters
@@ -322,6 +357,9 @@ def run_benchmark(missions: xr.Dataset, source, obstacles: xr.Dataset, results, 
         Results store folder (created, or resumed when it matches).
     client : dask.distributed.Client, optional
         Runs missions as tasks on it; ``None`` runs them in this process, in order.
+    hazard : xr.Dataset, optional
+        Hazard layers: Hazard-MTR plans with them, and every record gets the hours and
+        km inside each layer (`run_mission`).
 
     Returns
     -------
@@ -331,14 +369,15 @@ def run_benchmark(missions: xr.Dataset, source, obstacles: xr.Dataset, results, 
     from tqdm.auto import tqdm
 
     check_missions(missions, source, obstacles)
-    store = ResultsStore(results, preset=preset, settings=settings, missions=missions)
+    store = ResultsStore(results, preset=preset, settings=settings, missions=missions,
+                         hazard=hazard)
     done = store.done()
     rows = mission_rows(missions)
     todo = [m for m in rows if int(m[MISSION]) not in done]
     bar = tqdm(total=len(rows), initial=len(rows) - len(todo), desc="benchmark",
                unit="mission", disable=not progress)
-    for m, records in map_unordered(run_mission, todo, (settings, source, obstacles),
-                                    client=client):
+    shared = (settings, source, obstacles) + (() if hazard is None else (hazard,))
+    for m, records in map_unordered(run_mission, todo, shared, client=client):
         store.write(int(m[MISSION]), records)
         bar.update()
     bar.close()

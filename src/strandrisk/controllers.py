@@ -17,6 +17,11 @@ name                   obstacles  disturbance     safety switch (20 km)
 ``SmallDist-MTR``      yes        0.05 m/s        no
 =====================  =========  ==============  =========================
 
+Beyond the paper: ``Hazard-MTR`` is MTR (obstacles hard) plus the soft hazard cost of
+`strandrisk.hazard_cost` (an hour in full hazard costs ``1 + w`` hours), ``w`` from the
+benchmark settings (``BenchmarkSettings.hazard_weight``); ``Hazard-MTR-w2`` names a
+weight of 2 explicitly. It is not in `CONTROLLERS` (the paper's Table I, the default).
+
 Controllers that plan on the same forecast with the same obstacles and disturbance
 share one HJ solve through a `SolveCache` (the switch only changes the feedback law).
 """
@@ -43,6 +48,7 @@ class ControllerSpec:
     use_obstacles: bool = False
     disturbance_mps: float = 0.0
     switch_km: float | None = None  # reactive safety switch threshold, None = off
+    hazard_weight: float | None = None  # soft hazard weight; None: no hazard; nan: settings'
 
 
 #: The controllers of the paper's Table I, in its order.
@@ -59,14 +65,26 @@ CONTROLLERS: dict[str, ControllerSpec] = {
 }
 
 
+HAZARD_MTR = "Hazard-MTR"
+
+
 def controller_spec(name: str) -> ControllerSpec:
     """Look a controller up by name; a clear error lists the valid names."""
-    try:
+    if name in CONTROLLERS:
         return CONTROLLERS[name]
-    except KeyError:
-        raise ValueError(
-            f"unknown controller {name!r}; valid: {', '.join(CONTROLLERS)}"
-        ) from None
+    if name == HAZARD_MTR:
+        return ControllerSpec(name, use_obstacles=True, hazard_weight=float("nan"))
+    if name.startswith(HAZARD_MTR + "-w"):
+        try:
+            w = float(name[len(HAZARD_MTR) + 2:])
+        except ValueError:
+            w = -1.0
+        if np.isfinite(w) and w >= 0:
+            return ControllerSpec(name, use_obstacles=True, hazard_weight=w)
+    raise ValueError(
+        f"unknown controller {name!r}; valid: {', '.join(CONTROLLERS)}, {HAZARD_MTR}, "
+        f"{HAZARD_MTR}-w<weight>"
+    )
 
 
 class DistanceMap(NamedTuple):
@@ -143,7 +161,8 @@ class SolveCache:
     """
 
     def __init__(self, source, box, target, obstacles, *, u_max_mps: float,
-                 forecast_hours: float | None = None):
+                 forecast_hours: float | None = None, hazard=None, hazard_weight: float = 1.0):
+        self.hazard, self.hazard_weight = hazard, float(hazard_weight)
         self.source, self.box, self.target = source, tuple(box), tuple(target)
         self.obstacles, self.u_max_mps = obstacles, float(u_max_mps)
         self.forecast_hours = forecast_hours
@@ -171,20 +190,30 @@ class SolveCache:
             self._forecasts[issued] = fc.load()
         return self._forecasts[issued]
 
-    def solution(self, issued: np.datetime64, use_obstacles: bool, disturbance_mps: float):
-        """The `solve_mtr` Dataset on the forecast issued at ``issued``."""
+    def solution(self, issued: np.datetime64, use_obstacles: bool, disturbance_mps: float,
+                 hazard_weight: float = 0.0):
+        """The `solve_mtr` Dataset on the forecast issued at ``issued``.
+
+        ``hazard_weight`` > 0 solves with the cache's hazard (Hazard-MTR); 0 is the
+        plain solve, shared with MTR.
+        """
         import time
 
         from .reachability import solve_mtr
 
-        key = (np.datetime64(issued, "s"), bool(use_obstacles), float(disturbance_mps))
+        key = (np.datetime64(issued, "s"), bool(use_obstacles), float(disturbance_mps),
+               float(hazard_weight))
         if key not in self._solutions:
             t0 = time.perf_counter()
             fc = self.forecast(key[0])
+            if hazard_weight > 0 and self.hazard is None:
+                raise ValueError("Hazard-MTR needs hazard layers (hazard=None)")
             self._solutions[key] = solve_mtr(
                 fc, self.target, u_max_mps=self.u_max_mps,
                 obstacles=self.obstacles if use_obstacles else None,
-                disturbance_mps=disturbance_mps)
+                disturbance_mps=disturbance_mps,
+                **({} if hazard_weight == 0 else dict(hazard=self.hazard,
+                                                      hazard_weight=hazard_weight)))
             self.solve_seconds += time.perf_counter() - t0
             self.n_solves += 1
             # All of a mission's solves are kept (controllers fly one after another, each
@@ -239,6 +268,8 @@ class HJController:
         #: ~0.4 s more per controller and mission, `benchmarks/bench_benchmark.py`.)
         self.replan_interval = issue_spacing(cache.source)
         self._plans: dict = {}  # (issue time, t_ref) -> Plan
+        w = spec.hazard_weight
+        self.hazard_weight = 0.0 if w is None else (cache.hazard_weight if np.isnan(w) else w)
 
     def _plan_of(self, issued, t_ref):
         from .reachability import plan_from_solution
@@ -246,7 +277,7 @@ class HJController:
         key = (issued, np.datetime64(t_ref, "s"))
         if key not in self._plans:
             sol = self.cache.solution(issued, self.spec.use_obstacles,
-                                      self.spec.disturbance_mps)
+                                      self.spec.disturbance_mps, self.hazard_weight)
             self._plans[key] = plan_from_solution(sol, t_ref)
         return self._plans[key]
 

@@ -55,6 +55,7 @@ __all__ = [
     "hazard_on_grid",
     "area_share",
     "exposure",
+    "route_meets_hazard",
 ]
 
 HAZARD = "hazard"
@@ -557,4 +558,33 @@ def exposure(hazard: xr.Dataset, lon, lat, time, *, threshold: float = 0.5) -> d
         key = "hazard" if name == HAZARD else str(name)[len(HAZARD) + 1:]
         out[f"{key}_h"] = (dt_h * inside).sum(axis=1)
         out[f"{key}_km"] = (step_km * inside).sum(axis=1)
+    return out
+
+
+def route_meets_hazard(hazard: xr.Dataset, lon0, lat0, lon1, lat1, *, threshold: float = 0.5,
+                       n: int = 200) -> dict:
+    """Whether the great circle from (lon0, lat0) to (lon1, lat1) meets each component.
+
+    For drawing a mission set where hazards matter: missions whose direct route (start
+    to target) passes a cell with a component ``>= threshold`` (``n`` points along it,
+    nearest cell; a time-varying component counts if it ever does). Returns
+    ``{"<name>": bool array}`` per component and for ``hazard``.
+    """
+    a = _unit(np.atleast_1d(lon0), np.atleast_1d(lat0))
+    b = _unit(np.atleast_1d(lon1), np.atleast_1d(lat1))
+    f = np.linspace(0.0, 1.0, n)[None, :, None]
+    p = a[:, None, :] * (1 - f) + b[:, None, :] * f
+    p /= np.linalg.norm(p, axis=-1, keepdims=True)
+    plon = np.rad2deg(np.arctan2(p[..., 1], p[..., 0]))
+    plat = np.rad2deg(np.arcsin(np.clip(p[..., 2], -1, 1)))
+    out = {}
+    for name in [v for v in hazard.data_vars if str(v).startswith(HAZARD)]:
+        da = hazard[name]
+        if TIME in da.dims:
+            da = da.max(TIME)
+        glat, glon = da[LAT].values, da[LON].values
+        i = np.clip(np.rint((plon - glon[0]) / (glon[1] - glon[0])).astype(int), 0, glon.size - 1)
+        j = np.clip(np.rint((plat - glat[0]) / (glat[1] - glat[0])).astype(int), 0, glat.size - 1)
+        key = "hazard" if name == HAZARD else str(name)[len(HAZARD) + 1:]
+        out[key] = (np.asarray(da.values)[j, i] >= threshold).any(axis=1)
     return out
