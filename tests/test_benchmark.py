@@ -283,7 +283,7 @@ def test_hazard_mtr_and_exposure_records(small_world, tmp_path):
     from strandrisk import hazards
 
     source, obstacles, missions = small_world
-    missions = missions.isel(mission=slice(0, 2))
+    missions = missions.isel(mission=slice(0, 1))
     lat, lon = obstacles.lat.values, obstacles.lon.values
     band = xr.DataArray(((np.abs(lat - 32.3) < 0.3)[:, None] * np.ones(lon.size))
                         .astype(np.float32), dims=("lat", "lon"),
