@@ -42,3 +42,16 @@ n_examples: 12             # stranded trajectories shown
 # real archives for notebooks 04-05 and `strandrisk benchmark` ("" = synthetic ocean)
 hindcast_paths: ""          # glob of hindcast files (truth), e.g. Copernicus
 forecast_dir: ""            # folder of one-file-per-run forecasts, e.g. HYCOM FMRC
+# 07_hazard_zones
+hz_map_resolution_deg: 0.083333333333   # grid of the region-wide hazard maps [deg]
+hz_lane_half_width_km: 10.0   # half width of the lane band [km]
+hz_box: [-123.0, -118.0, 31.5, 35.5]   # demo box [lon_min, lon_max, lat_min, lat_max] deg
+hz_start: "2022-03-01T00"   # start of the demo horizon (UTC)
+hz_horizon_h: 120.0   # demo horizon [h]
+hz_target: [-121.5, 33.8, 0.1]   # demo target [lon, lat, radius deg]
+hz_weights: [0.0, 0.5, 1.0, 2.0, 5.0]   # hazard weights flown in the demo [-]
+hz_n_starts: 50   # starts flown per weight [-]
+hz_ttr_min_h: 24.0   # starts: shortest plain time-to-reach [h]
+hz_ttr_max_h: 96.0   # starts: longest plain time-to-reach [h]
+hz_seed: 0   # seed of the starts [-]
+hz_ship_radius_km: 15.0   # radius of the ship's exclusion zone [km]
