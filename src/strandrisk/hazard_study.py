@@ -117,3 +117,61 @@ def ship_track_zone(currents: xr.Dataset, start, end, *, radius_km: float,
     track_lat = start[1] + f * (end[1] - start[1])
     return hazards.moving_disc(currents.lat.values, currents.lon.values, times, track_lon,
                                track_lat, radius_km=radius_km)
+
+
+def hazard_mission_set(settings, source, obstacles: xr.Dataset, layers: xr.Dataset, n: int,
+                       *, max_draws: int, progress: bool = False) -> xr.Dataset:
+    """Missions whose direct route meets a hazard, drawn by the paper's generator.
+
+    Missions ``0, 1, 2, ...`` of `strandrisk.missions.draw_mission` (seeded by
+    ``settings.seed``) are kept when the great circle from start to target meets a lane
+    band or the patch's half-maximum area (`hazards.route_meets_hazard`), until ``n`` are
+    kept or ``max_draws`` were drawn. ``attrs`` record the draws and the kept share.
+    """
+    from tqdm.auto import tqdm
+
+    from .missions import clip_period, draw_mission, missions_dataset
+
+    settings = clip_period(settings, source)
+    kept, draws = [], 0
+    bar = tqdm(total=n, desc="hazard missions", disable=not progress)
+    while len(kept) < n and draws < max_draws:
+        row = draw_mission(draws, settings, source, obstacles)
+        draws += 1
+        meets = hazards.route_meets_hazard(layers, row["start_lon"], row["start_lat"],
+                                           row["target_lon"], row["target_lat"])
+        if meets["hazard"][0]:
+            kept.append(row)
+            bar.update()
+    bar.close()
+    if not kept:
+        raise ValueError(f"hazard_mission_set: none of {draws} drawn missions meets a hazard")
+    ds = missions_dataset(kept, settings)
+    ds.attrs.update(hazard_draws=draws, hazard_kept=len(kept),
+                    hazard_rule="direct route (great circle start -> target) meets a lane "
+                                "band or the patch's half-maximum area")
+    return ds
+
+
+def hazard_table(results: pd.DataFrame, *, confidence: float = 0.95) -> pd.DataFrame:
+    """Table I with hazard exposure: success / stranding (Wilson) and hours in each layer.
+
+    Hours and km are means over the runs with a normal-approximation interval
+    (``mean +- z s / sqrt(n)``); the patch columns are APPROXIMATE.
+    """
+    from scipy.stats import norm
+
+    from .stats import outcome_table
+
+    baseline = "MTR-no-Obs" if "MTR-no-Obs" in set(results.controller) else "MTR"
+    table = outcome_table(results, baseline=baseline, confidence=confidence)
+    z = norm.ppf(0.5 + confidence / 2)
+    cols = [c for c in results.columns if c.endswith(("_h", "_km"))
+            and c not in ("time_near_obstacle_h",)]
+    g = results.groupby("controller")[cols]
+    mean, sem = g.mean(), g.std(ddof=1) / np.sqrt(g.count())
+    for c in cols:
+        label = c.replace("patch_", "patch_approx_")
+        table[f"{label}_mean"] = mean[c]
+        table[f"{label}_ci"] = z * sem[c]
+    return table
