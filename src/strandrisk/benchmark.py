@@ -136,7 +136,8 @@ def fly_mission(mission: dict, settings: BenchmarkSettings, source, obstacles: x
     t_end = np.datetime64(mission["t_final"], "s")
     target = (mission["target_lon"], mission["target_lat"], mission["target_radius_deg"])
     truth = source.hindcast(t0, t_end, box)
-    hz = None if hazard is None else _crop(hazard, box, pad + 0.1)
+    hz = None if hazard is None else _crop(
+        hazard, box, pad + 1.01 * float(abs(hazard["lon"][1] - hazard["lon"][0])))
     cache = SolveCache(source, box, target, obs, u_max_mps=settings.u_max_mps,
                        forecast_hours=settings.forecast_hours, hazard=hz,
                        hazard_weight=settings.hazard_weight)
