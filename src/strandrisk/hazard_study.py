@@ -167,7 +167,7 @@ def hazard_table(results: pd.DataFrame, *, confidence: float = 0.95) -> pd.DataF
     table = outcome_table(results, baseline=baseline, confidence=confidence)
     z = norm.ppf(0.5 + confidence / 2)
     cols = [c for c in results.columns if c.endswith(("_h", "_km"))
-            and c not in ("time_near_obstacle_h",)]
+            and c not in ("time_near_obstacle_h", "min_distance_km")]
     g = results.groupby("controller")[cols]
     mean, sem = g.mean(), g.std(ddof=1) / np.sqrt(g.count())
     for c in cols:
