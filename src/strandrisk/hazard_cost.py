@@ -25,8 +25,12 @@ are raised by the same bound (no obstacle-free value exceeds ``max g + B + w spa
 The jump of ``B`` at the edge of the reachable set is what a grid smears: a bare jump
 (budget outside every target cell) spoiled the cost of starts arriving up to ~6 h
 before ``t_end`` by up to 36 h in the time-window test; the budget therefore ramps up
-over `strandrisk.reachability.RAMP` (6) cells outside the disc (error confined to
-arrivals within ~3 h of ``t_end``, max 7 h there). The ramp lowers ``J`` just outside
+over `strandrisk.reachability.RAMP` (2) cells outside the disc: errors above 2 h are
+confined to arrivals within 4.7 h of ``t_end`` there (6 cells: 3.2 h, but a miss by less
+than the ramp is cheap, so a wide ramp weakens the deadline). Where the whole reachable
+set is a few cells across (short horizons, slow vessels) this edge band is a large part
+of it: the hazard solve then reaches fewer starts than the plain one (notebook 07's
+smoke demo: 30 of 48 cells at w = 4). The ramp lowers ``J`` just outside
 the reachable set, so reachability is not read off ``J <= B``: a start counts as
 reachable where its cost-optimal route arrives by ``t_end`` (the arrival indicator
 transported with the hours below) and ``J <= B``.

@@ -85,7 +85,7 @@ __all__ = [
     "SolutionController",
 ]
 
-RAMP = 6.0  # hazard: cells over which the terminal budget ramps up (hazard_cost)
+RAMP = 2.0  # hazard: cells over which the terminal budget ramps up (see hazard_cost)
 
 _ACCURACY = {
     "low": ("first", 1),
