@@ -233,3 +233,161 @@ def pooled_skill(ocean, issues: Iterable, region=None, *, mask=None,
     fcs = (ocean.forecast(t, region) for t in tqdm(issues, desc="forecasts",
                                                   disable=not progress, leave=False))
     return skill_by_lead(fcs, ocean, mask=mask)
+
+
+# --- the error's spatial structure (issue 12) ------------------------------------------
+# A forecast can match the pooled statistics above while being wrong at the wrong
+# scale (a box-wide offset is invisible inside a mission box). These measure where
+# in space the error lives: inside mission-sized boxes, by correlation length, and
+# by the share of its variance a box filter of a few degrees keeps.
+
+
+def random_boxes(region, box_deg: float, n: int, rng: np.random.Generator) -> list[tuple]:
+    """``n`` boxes of ``box_deg`` x ``box_deg`` degrees placed uniformly inside ``region``.
+
+    Returns ``(lon_min, lon_max, lat_min, lat_max)`` tuples.
+    """
+    r = _grid.as_region(region)
+    if r.lon_max - r.lon_min < box_deg or r.lat_max - r.lat_min < box_deg:
+        raise ValueError(f"random_boxes: a {box_deg} deg box does not fit in {tuple(r)}")
+    lon0 = rng.uniform(r.lon_min, r.lon_max - box_deg, n)
+    lat0 = rng.uniform(r.lat_min, r.lat_max - box_deg, n)
+    return [(float(a), float(a + box_deg), float(b), float(b + box_deg))
+            for a, b in zip(lon0, lat0, strict=True)]
+
+
+def box_vector_correlations(u_f, v_f, u_t, v_t, lon, lat, boxes, *, mask=None,
+                            min_ocean_share: float = 0.5) -> np.ndarray:
+    """Crosby vector correlation over the cells of each box, one value per box.
+
+    ``u_f`` ... ``v_t`` are (lat, lon) arrays of one time (forecast and truth); the
+    samples of a box are its masked cells, so the box's own mean (a box-wide offset of
+    the forecast) drops out, as it does for a vessel inside the box. Boxes whose
+    masked share is below ``min_ocean_share`` give NaN.
+    """
+    lon, lat = np.asarray(lon), np.asarray(lat)
+    arrays = [np.asarray(a, dtype=np.float64) for a in (u_f, v_f, u_t, v_t)]
+    if mask is None:
+        mask = np.ones(arrays[0].shape, bool)
+    mask = np.asarray(getattr(mask, "values", mask), dtype=bool)
+    out = np.full(len(boxes), np.nan)
+    for k, (x0, x1, y0, y1) in enumerate(boxes):
+        jj = (lon >= x0) & (lon <= x1)
+        ii = (lat >= y0) & (lat <= y1)
+        m = mask[np.ix_(ii, jj)]
+        if m.size == 0 or m.mean() < min_ocean_share:
+            continue
+        out[k] = vector_correlation(*(a[np.ix_(ii, jj)][m] for a in arrays))
+    return out
+
+
+def _km_steps(lon, lat) -> tuple[float, float]:
+    """Grid steps (dx, dy) in km at the box's mid-latitude."""
+    dy = abs(float(lat[1] - lat[0])) * _grid.M_PER_DEG / 1e3
+    dx = abs(float(lon[1] - lon[0])) * _grid.m_per_deg_lon(float(np.mean(lat))) / 1e3
+    return dx, dy
+
+
+def _anomalies(fields, mask):
+    """Each field minus its mean over the masked cells, zero outside the mask."""
+    return [np.where(mask, f - f[mask].mean(), 0.0) for f in fields]
+
+
+def spatial_autocorrelation(fields, lon, lat, *, mask=None, max_km: float = 1500.0,
+                            bin_km: float | None = None) -> xr.DataArray:
+    """Isotropic (radially averaged) spatial autocorrelation of one or more 2-D fields.
+
+    ``fields``: a (lat, lon) array or a list of them (e.g. [u, v], or the same
+    quantity at several times) whose autocovariances are summed. Each is taken as the
+    anomaly about its masked mean; lags are counted only over pairs of masked cells
+    (FFT with zero padding, normalised by the number of pairs). Returns C(r) on
+    ``distance_km``, C(0) = 1.
+    """
+    fields = [np.asarray(f, dtype=np.float64) for f in
+              (fields if isinstance(fields, list | tuple) else [fields])]
+    ny, nx = fields[0].shape
+    if mask is None:
+        mask = np.ones((ny, nx), bool)
+    mask = np.asarray(getattr(mask, "values", mask), dtype=bool)
+    if mask.sum() < 4:
+        raise ValueError("spatial_autocorrelation: the mask selects fewer than 4 cells")
+    shape = (2 * ny, 2 * nx)
+    fm = np.fft.rfft2(mask.astype(np.float64), shape)
+    pairs = np.fft.irfft2(fm * np.conj(fm), shape)
+    cov = np.zeros(shape)
+    for a in _anomalies(fields, mask):
+        fa = np.fft.rfft2(a, shape)
+        cov += np.fft.irfft2(fa * np.conj(fa), shape)
+    dx, dy = _km_steps(lon, lat)
+    iy = np.fft.fftfreq(shape[0]) * shape[0]
+    ix = np.fft.fftfreq(shape[1]) * shape[1]
+    r = np.hypot(iy[:, None] * dy, ix[None, :] * dx)
+    bin_km = bin_km or max(dx, dy)
+    edges = np.arange(0.0, max_km + bin_km, bin_km)
+    ok = pairs >= 0.05 * mask.sum()  # lags with enough pairs (5 % of the cells)
+    k = np.digitize(r[ok], edges) - 1
+    inside = k < edges.size - 1
+    num = np.bincount(k[inside], (cov[ok] / pairs[ok])[inside], edges.size - 1)
+    cnt = np.bincount(k[inside], None, edges.size - 1)
+    c0 = cov[0, 0] / pairs[0, 0]
+    with np.errstate(invalid="ignore"):
+        c = num / cnt / c0
+    # The first bin holds only lag 0: its centre is 0.
+    centre = np.concatenate([[0.0], 0.5 * (edges[1:-1] + edges[2:])])
+    return xr.DataArray(c, dims="distance_km", coords={"distance_km": centre},
+                        name="autocorrelation")
+
+
+def correlation_length_km(fields, lon, lat, *, mask=None, max_km: float = 1500.0) -> float:
+    """Distance (km) at which the isotropic autocorrelation first falls to 1/e.
+
+    For a field with Gaussian covariance exp(-r^2 / (2 l^2)) this is sqrt(2) l;
+    linear interpolation between distance bins (`spatial_autocorrelation`).
+    """
+    c = spatial_autocorrelation(fields, lon, lat, mask=mask, max_km=max_km)
+    r, y = c["distance_km"].values, c.values
+    good = np.isfinite(y)
+    r, y = r[good], y[good]
+    below = np.flatnonzero(y < np.exp(-1.0))
+    if below.size == 0:
+        return float("inf")
+    k = below[0]
+    return float(r[k - 1] + (y[k - 1] - np.exp(-1.0)) / (y[k - 1] - y[k]) * (r[k] - r[k - 1]))
+
+
+def box_filter(field, mask, width_cells: tuple[int, int]) -> np.ndarray:
+    """Mean of ``field`` over the masked cells of a ``width_cells`` (lat, lon) box."""
+    from scipy import ndimage
+
+    m = np.asarray(mask, dtype=np.float64)
+    num = ndimage.uniform_filter(np.where(mask, field, 0.0), width_cells, mode="constant")
+    den = ndimage.uniform_filter(m, width_cells, mode="constant")
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(den > 1e-9, num / den, 0.0)
+
+
+def variance_share_above(fields, lon, lat, width_deg, *, mask=None) -> np.ndarray:
+    """Share of the variance of ``fields`` that a ``width_deg`` box filter keeps.
+
+    The variance at scales above ``width_deg``: sum over fields and masked cells of
+    (box-filtered anomaly)^2 over that of the anomaly (each field's anomaly about its
+    masked mean). A uniform field keeps 1; a sinusoid of wavenumber k along one axis
+    keeps about sinc(k W / 2)^2. ``width_deg`` may be a sequence (one share each).
+    """
+    fields = [np.asarray(f, dtype=np.float64) for f in
+              (fields if isinstance(fields, list | tuple) else [fields])]
+    if mask is None:
+        mask = np.ones(fields[0].shape, bool)
+    mask = np.asarray(getattr(mask, "values", mask), dtype=bool)
+    widths = np.atleast_1d(np.asarray(width_deg, dtype=np.float64))
+    res_y, res_x = abs(float(lat[1] - lat[0])), abs(float(lon[1] - lon[0]))
+    anomalies = _anomalies(fields, mask)
+    total = sum(float((a[mask] ** 2).sum()) for a in anomalies)
+    if total <= 0:
+        raise ValueError("variance_share_above: the fields are constant over the mask")
+    shares = []
+    for w in widths:
+        cells = (max(1, int(round(w / res_y))), max(1, int(round(w / res_x))))
+        kept = sum(float((box_filter(a, mask, cells)[mask] ** 2).sum()) for a in anomalies)
+        shares.append(kept / total)
+    return np.array(shares) if np.ndim(width_deg) else float(shares[0])

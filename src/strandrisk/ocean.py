@@ -38,6 +38,7 @@ from tqdm.auto import tqdm
 
 from . import eddies as _eddies
 from . import grid as _grid
+from . import mean_flow as _mean_flow
 from . import tides as _tides
 from . import wind as _wind
 from .schema import LAT, LON, TIME, currents_dataset
@@ -54,7 +55,7 @@ SYNTHETIC_NOTE = (
 )
 
 # Independent random streams derived from the seed (numpy SeedSequence entropy).
-_STREAM_EDDIES, _STREAM_WIND, _STREAM_FORECAST = 11, 12, 13
+_STREAM_EDDIES, _STREAM_WIND, _STREAM_FORECAST, _STREAM_MESO = 11, 12, 13, 14
 
 
 @dataclass(frozen=True)
@@ -79,6 +80,17 @@ class OceanSettings:
     horizon_h: int = 120  #: forecast length, HYCOM's 5 days
     chunk_h: int = 24  #: time steps generated at once (memory per chunk)
     lazy_above_cells: float = 2.5e8  #: hindcasts larger than this (per variable) are dask
+
+    # --- mean flow: the snapshot's large-scale part (known) and mesoscale part (moving) ---
+    #: Gaussian low-pass that splits the snapshot (half power at ~7 deg wavelength):
+    #: what it keeps is the steady, known mean; the rest moves (`strandrisk.mean_flow`)
+    mean_lowpass_sigma_deg: float = 1.0
+    #: lifetime of a generation of the snapshot's mesoscale field; C11 mean eddy life
+    #: (28 d + 60 d, as the eddies below)
+    meso_life_d: float = 88.0
+    meso_offset_lon_deg: float = 6.0  #: each new generation samples the field this far off
+    meso_offset_lat_deg: float = 3.0  #: ... and this far north/south (uniform +-)
+    meso_taper_deg: float = 1.0  #: the field fades to 0 this close to the domain's edges
 
     # --- eddies (C11 unless said) ---------------------------------------------------
     #: ~1 eddy per (300 km)^2 alive at a time (C11 eddy census, subtropical Pacific)
@@ -108,8 +120,9 @@ class OceanSettings:
     #: predictable (synoptic) part, rms per component. Tuned -> RMSE 0.18, correlation 0.63
     wind_rms_mps: float = 0.09
     wind_decorrelation_d: float = 3.0  #: synoptic weather, 2-4 days
-    #: unpredictable part, rms per component. Tuned -> RMSE 0.18
-    wind_local_rms_mps: float = 0.07
+    #: unpredictable part, rms per component. Tuned -> error variance share above 4 deg
+    #: at most the truth's (issue 12; 0.07 made the error large-scale, 77 % above 4 deg)
+    wind_local_rms_mps: float = 0.035
     wind_local_decorrelation_d: float = 1.5  #: its faster time scale
     wind_wavelength_km: tuple = (1000.0, 4000.0)  #: synoptic (periods >= 2 d, clear of K1)
     wind_eastward_mps: float = 6.0  #: weather systems move east at 5-10 m/s
@@ -124,15 +137,23 @@ class OceanSettings:
 
     # --- forecast error ---------------------------------------------------------------
     fc_eddy_pos_err_km: float = 15.0  #: eddy position error at lead 0 (analysis error)
-    #: its growth per day of lead. Tuned -> vector correlation 0.63 at 71 h
-    fc_eddy_pos_err_km_per_d: float = 24.0
+    #: its growth per day of lead. Tuned (with the mesoscale mean's) -> vector
+    #: correlation at 71 h 0.63, pooled and in 6 deg boxes (issue 12; was 24 km/d)
+    fc_eddy_pos_err_km_per_d: float = 15.0
     fc_eddy_amp_err: float = 0.1  #: log-amplitude error at lead 0
     fc_eddy_amp_err_per_d: float = 0.1  #: its growth per day of lead
     fc_eddy_p_missed: float = 0.1  #: eddies the forecast misses
     fc_eddy_p_invented: float = 0.1  #: spurious eddies, as a fraction of the live ones
-    #: phase error of the predictable wind, rad per day of lead. Tuned -> correlation 0.63
-    fc_wind_phase_err_per_d: float = 0.45
+    #: phase error of the predictable wind, rad per day of lead. Tuned -> error variance
+    #: share above 4 deg at most the truth's (issue 12; 0.45 carried most of the error)
+    fc_wind_phase_err_per_d: float = 0.15
     fc_wind_local_memory_h: float = 12.0  #: e-folding lead at which the local wind is lost
+    fc_meso_pos_err_km: float = 15.0  #: position error of the snapshot's mesoscale at lead 0
+    #: its growth per day of lead. Tuned -> vector correlation at 71 h 0.63, pooled and
+    #: in 6 deg boxes (as the eddies')
+    fc_meso_pos_err_km_per_d: float = 15.0
+    fc_meso_amp_err: float = 0.1  #: log-amplitude error at lead 0
+    fc_meso_amp_err_per_d: float = 0.1  #: its growth per day of lead
 
     def attrs(self) -> dict:
         """The settings as flat netCDF attributes (``ocean_<name>``)."""
@@ -157,8 +178,9 @@ class _Static:
     lat: np.ndarray
     ocean: np.ndarray  # bool (lat, lon)
     depth_m: np.ndarray  # positive down, 0 on land
-    u_mean: np.ndarray  # float32
+    u_mean: np.ndarray  # float32, the snapshot's large-scale part (known to forecasts)
     v_mean: np.ndarray
+    meso: np.ndarray  # complex64 (lat, 2 lon): its mesoscale part u + i v, zonally doubled
     tide_coef: np.ndarray  # (2, 4, lat, lon)
 
 
@@ -235,10 +257,55 @@ class SyntheticOcean:
         depth = np.where(ocean, -z, 0.0)
         u_mean = _interp_to(_fill_nearest(snap["ugos"]), lon, lat, "ugos")
         v_mean = _interp_to(_fill_nearest(snap["vgos"]), lon, lat, "vgos")
-        u_mean = np.where(ocean, u_mean, 0.0).astype(np.float32)
-        v_mean = np.where(ocean, v_mean, 0.0).astype(np.float32)
+        u_large, v_large, u_meso, v_meso = _mean_flow.split(
+            u_mean, v_mean, ocean, lat, sigma_deg=s.mean_lowpass_sigma_deg,
+            resolution_deg=s.resolution_deg)
+        taper = _mean_flow.edge_taper(ocean.shape, int(round(s.meso_taper_deg
+                                                            / s.resolution_deg)))
+        meso = _mean_flow.periodic_field(u_meso * taper, v_meso * taper)
         coef = _tides.tidal_coefficients(depth, lon, lat, s)
-        return _Static(lon, lat, ocean, depth, u_mean, v_mean, coef)
+        return _Static(lon, lat, ocean, depth, u_large.astype(np.float32),
+                       v_large.astype(np.float32), meso, coef)
+
+    @cached_property
+    def meso_generations(self) -> _mean_flow.Generations:
+        """The truth's generations of the snapshot's mesoscale field (`strandrisk.mean_flow`)."""
+        s = self.settings
+        rng = np.random.default_rng([self.seed, _STREAM_MESO])
+        return _mean_flow.draw_generations(
+            rng, t_end_s=float(self._seconds(self.end)), life_d=s.meso_life_d,
+            offset_lon_deg=s.meso_offset_lon_deg, offset_lat_deg=s.meso_offset_lat_deg)
+
+    def _meso_velocity(self, t_s, si, sj, error=None):
+        """(u, v) float32 (T, lat, lon) of the mesoscale generations at ``t_s``.
+
+        ``error(t_s) -> (ex_km, ey_km, gain)``, each (T, G): a forecast's displacement
+        and amplitude factor of every generation (None: the truth).
+        """
+        s = self.settings
+        st = self._static
+        gen = self.meso_generations
+        t_s = np.asarray(t_s, dtype=np.float64)
+        w = gen.weight(t_s)
+        lat = st.lat[si]
+        rows = np.arange(si.start, si.stop, dtype=np.float64)
+        c_deg = _mean_flow.westward_deg_per_s(lat, s.eddy_drift_mps_15n, s.eddy_drift_mps_40n)
+        cos_lat = np.cos(np.deg2rad(lat))
+        if error is not None:
+            ex, ey, gain = error(t_s)
+            w = w * gain
+        total = np.zeros((t_s.size, lat.size, sj.stop - sj.start), np.complex64)
+        res = s.resolution_deg
+        for g in np.flatnonzero(np.any(w != 0.0, axis=0)):
+            row_off = np.full(t_s.size, gen.dlat_deg[g] / res)
+            col_off = (gen.dlon_deg[g] + np.outer(t_s - gen.t_mid_s[g], c_deg)) / res
+            if error is not None:
+                row_off = row_off + ey[:, g] * 1e3 / _grid.M_PER_DEG / res
+                col_off = col_off + np.outer(ex[:, g], 1e3 / (_grid.M_PER_DEG * cos_lat)) / res
+            f = _mean_flow.shifted(st.meso, rows, sj.start, sj.stop - sj.start, row_off,
+                                   col_off)
+            total += w[:, g].astype(np.float32)[:, None, None] * f
+        return total.real, total.imag
 
     @cached_property
     def eddy_table(self) -> _eddies.EddyTable:
@@ -350,6 +417,29 @@ class SyntheticOcean:
                  "tides": 0}
         return self._dataset(u, v, times, si, sj, attrs)
 
+    def forecast_at(self, issued, lead_h, region=None) -> xr.Dataset:
+        """The forecast issued at ``issued`` at the given lead time(s) only (h, whole).
+
+        Exactly the matching steps of `forecast` (the forecast is analytic in time),
+        without generating the other steps: for diagnostics at one lead.
+        """
+        t_i = _as_time(issued, "forecast issue time")
+        issues = self.issue_times
+        n = int((t_i - issues[0]) // DAY)
+        if t_i != t_i.astype("datetime64[D]") or not 0 <= n < issues.size:
+            raise ValueError(f"{t_i} is not a forecast issue time: forecasts are issued "
+                             f"daily at 00 UTC from {issues[0]} to {issues[-1]}")
+        lead = np.atleast_1d(np.asarray(lead_h))
+        if np.any(lead < 0) or np.any(lead > self.settings.horizon_h) or np.any(lead % 1):
+            raise ValueError(f"forecast_at: leads {lead} must be whole hours in "
+                             f"0..{self.settings.horizon_h}")
+        times = t_i + lead.astype(np.int64) * HOUR
+        si, sj = self._box(region)
+        u, v = self._evaluate(times, si, sj, forecast=n, tides=False, progress=False)
+        attrs = {"kind": "forecast", "forecast_issued": str(t_i.astype("datetime64[s]")),
+                 "tides": 0}
+        return self._dataset(u, v, times, si, sj, attrs)
+
     def _dataset(self, u, v, times, si, sj, attrs) -> xr.Dataset:
         st = self._static
         ds = currents_dataset(u, v, times, st.lat[si], st.lon[sj], land=~st.ocean[si, sj],
@@ -405,7 +495,9 @@ class SyntheticOcean:
                 mod = fc["modulation"](tk)
             ue, ve = _eddies.eddy_velocity(state, lon, lat, s.eddy_cutoff_sigma)
             uw, vw = _wind.wind_velocity(modes, tk, lon, lat, modulation=mod)
-            uk, vk = ue + uw + st.u_mean[si, sj], ve + vw + st.v_mean[si, sj]
+            um, vm = self._meso_velocity(tk, si, sj, None if fc is None else fc["meso"])
+            uk = ue + uw + um + st.u_mean[si, sj]
+            vk = ve + vw + vm + st.v_mean[si, sj]
             if tides:
                 ut, vt = _tides.tidal_velocity(st.tide_coef[:, :, si, sj], tk)
                 uk += ut
@@ -466,8 +558,25 @@ class SyntheticOcean:
                                    np.repeat(memory, k_loc, axis=1),
                                    np.repeat(np.sqrt(1.0 - memory**2), k_loc, axis=1)], axis=1)
 
+        # The snapshot's mesoscale generations: those born before the issue time are
+        # known with a displacement and an amplitude error growing with lead (like the
+        # eddies'); those born later are missing.
+        gen = self.meso_generations
+        n_gen = gen.t_mid_s.size
+        known = gen.t_birth_s < t_issue
+        g_xi0, g_xi1 = rng.standard_normal((2, 2, n_gen))
+        g_zeta0, g_zeta1 = rng.standard_normal((2, n_gen))
+
+        def meso_error_fn(t_s):
+            lead_d = (np.asarray(t_s) - t_issue)[:, None] / 86400.0
+            ex = s.fc_meso_pos_err_km * g_xi0[0] + s.fc_meso_pos_err_km_per_d * lead_d * g_xi1[0]
+            ey = s.fc_meso_pos_err_km * g_xi0[1] + s.fc_meso_pos_err_km_per_d * lead_d * g_xi1[1]
+            gain = np.exp(s.fc_meso_amp_err * g_zeta0 + s.fc_meso_amp_err_per_d * lead_d
+                          * g_zeta1) * known
+            return ex, ey, gain
+
         return {"eddies": eddy_fn, "modes": pred.concat(local).concat(fresh),
-                "modulation": modulation_fn}
+                "modulation": modulation_fn, "meso": meso_error_fn}
 
 
 def _lat_lon_names(da):

@@ -17,6 +17,10 @@ from . import forecast_error as fe
 from .grid import PAPER_REGION, as_region
 
 HOUR, TEN_DAYS = np.timedelta64(1, "h"), np.timedelta64(10, "D")
+#: Open-ocean box of the scale diagnostics (issue 12: u, 150W-125W, 18N-35N)
+SCALE_REGION = (-150.0, -125.0, 18.0, 35.0)
+#: Box-filter widths (deg) of the variance-by-scale curve
+SCALE_WIDTHS_DEG = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0)
 
 #: quantity -> (paper / system value, target band low, high, unit, note)
 TARGETS = {
@@ -24,6 +28,13 @@ TARGETS = {
                                       "paper 0.18 m/s (HYCOM validation 0.19)"),
     "vector_correlation_71h": (0.63, 0.55, 0.70, "1",
                                "paper 0.63 (HYCOM 0.64, Copernicus 0.62); Crosby 0..2"),
+    "box_vector_correlation_71h": (0.63, 0.55, 0.70, "1",
+                                   "within 6x6 deg mission boxes (issue 12); same band"),
+    "error_length_over_truth": (np.nan, 0.0, 1.5, "1",
+                                "decorrelation length of forecast - truth / of the truth"),
+    "error_share_above_4deg_minus_truth": (np.nan, -1.0, 0.0, "1",
+                                           "variance share kept by a 4 deg box filter: "
+                                           "error's minus truth's (error at most truth's)"),
     "max_speed": (1.4, 1.1, 1.8, "m s-1", "paper: currents up to ~1.4 m/s"),
     "tidal_share_shelf_truth": (np.nan, 1e-3, 1.0, "1", "present in Copernicus: > 0"),
     "tidal_share_shelf_forecast": (0.0, 0.0, 0.02, "1", "absent in HYCOM: ~ 0"),
@@ -122,3 +133,68 @@ def measure(ocean, *, n_forecasts: int = 16, region=None, max_speed_start="2022-
         "n_forecasts": int(n_forecasts), "n_shelf_cells": tid["n_cells"],
     }
     return values, skill
+
+
+def error_structure(ocean, issues, *, lead_h: int = 71, region=None, box_deg: float = 6.0,
+                    n_boxes: int = 100, scale_region=SCALE_REGION,
+                    widths_deg=SCALE_WIDTHS_DEG, seed: int = 0,
+                    progress: bool = True) -> tuple[dict, "xr.Dataset"]:  # noqa: F821
+    """Where the forecast error lives in space, at one lead (issue 12).
+
+    For each issue time: the forecast at ``lead_h`` (`SyntheticOcean.forecast_at`) and
+    the truth at that time over ``region``; the Crosby vector correlation inside
+    ``n_boxes`` random ``box_deg`` boxes (mission-sized; boxes under half ocean are
+    skipped), averaged over boxes and forecasts, beside the pooled one; and over the
+    open-ocean ``scale_region``, the decorrelation length (km, 1/e) and the variance
+    share kept by box filters of ``widths_deg`` of the truth and of forecast - truth
+    (u and v, all forecasts pooled).
+
+    Returns (values, a Dataset ``share_kept`` (field, width_deg) for the figure).
+    """
+    import xarray as xr
+
+    region = as_region(region) if region is not None else PAPER_REGION
+    boxes = fe.random_boxes(region, box_deg, n_boxes, np.random.default_rng([seed, 12]))
+    sr = as_region(scale_region)
+    box_corr, fields = [], {"truth": [], "error": []}
+    moments = None
+    for t in tqdm(list(issues), desc="error structure", disable=not progress, leave=False):
+        fc = ocean.forecast_at(t, lead_h, region)
+        when = fc.time.values[0]
+        tr = ocean.hindcast(when, when, region)
+        mo = fe.lead_moments(fc, tr)
+        moments = mo if moments is None else moments + mo
+        ocean_cells = ~fc["land"].values
+        box_corr.append(fe.box_vector_correlations(
+            fc.u.values[0], fc.v.values[0], tr.u.values[0], tr.v.values[0], fc.lon.values,
+            fc.lat.values, boxes, mask=ocean_cells))
+        sub = dict(lon=slice(sr.lon_min, sr.lon_max), lat=slice(sr.lat_min, sr.lat_max))
+        f, h = fc.isel(time=0).sel(**sub), tr.isel(time=0).sel(**sub)
+        for c in ("u", "v"):
+            fields["truth"].append(h[c].values)
+            fields["error"].append(f[c].values - h[c].values)
+    sub_mask = ~f["land"].values
+    lon, lat = f.lon.values, f.lat.values
+    length = {k: fe.correlation_length_km(v, lon, lat, mask=sub_mask) for k, v in fields.items()}
+    shares = {k: fe.variance_share_above(v, lon, lat, list(widths_deg), mask=sub_mask)
+              for k, v in fields.items()}
+    share4 = {k: fe.variance_share_above(v, lon, lat, 4.0, mask=sub_mask)
+              for k, v in fields.items()}
+    box_corr = np.concatenate(box_corr)
+    pooled = float(fe.skill_from_moments(moments)["vector_correlation"].values[0])
+    values = {
+        "vector_correlation_at_lead": pooled,
+        "box_vector_correlation_71h": float(np.nanmean(box_corr)),
+        "box_vector_correlation_median": float(np.nanmedian(box_corr)),
+        "n_boxes_used": int(np.isfinite(box_corr).sum()),
+        "truth_length_km": length["truth"], "error_length_km": length["error"],
+        "error_length_over_truth": length["error"] / length["truth"],
+        "truth_share_above_4deg": share4["truth"], "error_share_above_4deg": share4["error"],
+        "error_share_above_4deg_minus_truth": share4["error"] - share4["truth"],
+    }
+    curve = xr.Dataset(
+        {"share_kept": (("field", "width_deg"), np.stack([shares["truth"], shares["error"]]),
+                        {"long_name": "variance share kept by a box filter"})},
+        coords={"field": ["truth", "error"], "width_deg": list(widths_deg)},
+        attrs={"lead_h": lead_h, "scale_region": list(sr), "n_forecasts": len(issues)})
+    return values, curve
