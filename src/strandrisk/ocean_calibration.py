@@ -2,9 +2,12 @@
 
 Measures, on a current source with ``hindcast``/``forecast`` (`strandrisk.ocean`):
 the forecast RMSE (region mean over leads) and the vector correlation at 71 h lead
-(`strandrisk.forecast_error`), the maximum current speed over a period, and the share
+(`strandrisk.forecast_error`), where the error lives in space (the vector correlation
+inside mission-sized boxes, the error's decorrelation length and its variance share
+above 4 degrees, each against the truth's; issue 12), the maximum current speed over a
+period, and the share
 of velocity variance at the M2/K1 periods over the shelf in truth and forecasts, and
-puts them beside the paper's values and the target bands of issue 4.
+puts them beside the paper's values and the target bands of issues 4 and 12.
 """
 
 from __future__ import annotations
@@ -110,8 +113,13 @@ def calibration_table(measured: dict) -> pd.DataFrame:
 def measure(ocean, *, n_forecasts: int = 16, region=None, max_speed_start="2022-01-01",
             max_speed_end="2023-01-01", max_speed_step_h: float = 1.0,
             shelf_region=(-115.0, -109.0, 23.0, 31.5), n_shelf_forecasts: int = 4,
-            seed: int = 0, progress: bool = True) -> tuple[dict, "xr.Dataset"]:  # noqa: F821
-    """Measure every calibration quantity; returns (values, skill-by-lead Dataset)."""
+            seed: int = 0, n_boxes: int = 100,
+            progress: bool = True) -> tuple[dict, "xr.Dataset", "xr.Dataset"]:  # noqa: F821
+    """Measure every calibration quantity.
+
+    Returns (values, skill-by-lead Dataset, variance-by-scale Dataset of
+    `error_structure` at 71 h over the same forecasts).
+    """
     region = as_region(region) if region is not None else PAPER_REGION
     issues = forecast_issues(ocean, n_forecasts, seed=seed)
     skill = fe.pooled_skill(ocean, issues, region, progress=progress)
@@ -120,6 +128,8 @@ def measure(ocean, *, n_forecasts: int = 16, region=None, max_speed_start="2022-
     ms = max_speed(ocean, max_speed_start, max_speed_end, region,
                    step=np.timedelta64(int(round(max_speed_step_h * 3600)), "s"),
                    progress=progress)
+    structure, curve = error_structure(ocean, issues, lead_h=71, region=region,
+                                       n_boxes=n_boxes, seed=seed, progress=progress)
     tid = shelf_tidal_share(ocean, forecast_issues(ocean, n_shelf_forecasts, seed=seed + 1),
                             shelf_region)
     values = {
@@ -131,8 +141,9 @@ def measure(ocean, *, n_forecasts: int = 16, region=None, max_speed_start="2022-
         "max_speed_time": str(ms["time"])[:16], "max_speed_lon": ms["lon"],
         "max_speed_lat": ms["lat"], "speed_p99": ms["p99"],
         "n_forecasts": int(n_forecasts), "n_shelf_cells": tid["n_cells"],
+        **{k: v for k, v in structure.items() if k != "vector_correlation_at_lead"},
     }
-    return values, skill
+    return values, skill, curve
 
 
 def error_structure(ocean, issues, *, lead_h: int = 71, region=None, box_deg: float = 6.0,
