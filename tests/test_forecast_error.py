@@ -132,3 +132,92 @@ def test_separation_of_uniform_drift():
     lead_s = sep.lead_h.values * 3600.0
     np.testing.assert_allclose(sep.values[:, 0], 0.05 * lead_s / 1e3, rtol=0.01, atol=1e-6)
     np.testing.assert_allclose(same.values, 0.0, atol=1e-9)
+
+
+# --- the error's spatial structure (issue 12) -----------------------------------------
+LAT = 20.0 + np.arange(240) / 12.0
+LON = -150.0 + np.arange(360) / 12.0
+
+
+def _gaussian_noise(rng, sigma_km):
+    """White noise smoothed by a km-isotropic Gaussian of ``sigma_km``: covariance
+    exp(-r^2 / (4 sigma^2)), which falls to 1/e at r = 2 sigma."""
+    from scipy import ndimage
+
+    dx, dy = fe._km_steps(LON, LAT)
+    f = ndimage.gaussian_filter(rng.standard_normal((LAT.size, LON.size)),
+                                (sigma_km / dy, sigma_km / dx), mode="wrap")
+    return f / f.std()
+
+
+@pytest.mark.parametrize("sigma_km", [30.0, 60.0])
+def test_correlation_length_of_gaussian_field(sigma_km):
+    rng = np.random.default_rng(5)
+    fields = [_gaussian_noise(rng, sigma_km) for _ in range(4)]
+    length = fe.correlation_length_km(fields, LON, LAT)
+    assert length == pytest.approx(2 * sigma_km, rel=0.1)
+    # Land cells are left out of the pairs, not counted as zeros.
+    mask = np.ones(fields[0].shape, bool)
+    mask[:, 200:] = False
+    masked = [np.where(mask, f, 99.0) for f in fields]
+    assert fe.correlation_length_km(masked, LON, LAT, mask=mask) == pytest.approx(
+        2 * sigma_km, rel=0.12)
+
+
+def test_variance_share_above_closed_forms():
+    """A box filter of width W keeps sinc(k W / 2)^2 of a sinusoid of wavenumber k."""
+    wide_lon = -170.0 + np.arange(1200) / 12.0  # 100 deg: the edges (W/2) matter little
+    lon2 = np.broadcast_to(wide_lon, (LAT.size, wide_lon.size))
+    for wavelength_deg, width_deg in [(10.0, 4.0), (3.0, 1.0), (20.0, 2.0)]:
+        k = 2 * np.pi / wavelength_deg
+        f = 0.3 + np.sin(k * lon2)  # the offset drops out (anomaly about the mean)
+        expect = np.sinc(k * width_deg / 2 / np.pi) ** 2  # numpy's sinc is sin(pi x)/(pi x)
+        got = fe.variance_share_above([f], wide_lon, LAT, width_deg)
+        assert got == pytest.approx(expect, abs=0.03)
+    lon2 = np.broadcast_to(LON, (LAT.size, LON.size))
+    # Small-scale noise keeps little above 4 deg, a large-scale field nearly all.
+    rng = np.random.default_rng(1)
+    assert fe.variance_share_above(_gaussian_noise(rng, 20.0), LON, LAT, 4.0) < 0.05
+    wide = np.sin(2 * np.pi * lon2 / 60.0)
+    assert fe.variance_share_above(wide, LON, LAT, 4.0) > 0.9
+    shares = fe.variance_share_above(_gaussian_noise(rng, 60.0), LON, LAT, [1.0, 2.0, 4.0])
+    assert np.all(np.diff(shares) < 0)
+
+
+def test_box_correlation_sees_through_box_wide_offsets():
+    """Error = a different offset in each box: pooled correlation drops, boxed stays 2;
+    error = independent noise of the truth's variance: both are 1 (closed form)."""
+    rng = np.random.default_rng(2)
+    ut, vt = (_gaussian_noise(rng, 30.0) for _ in range(2))
+    boxes = [(x, x + 6.0, y, y + 6.0) for x in np.arange(-150.0, -121.0, 6.0)
+             for y in np.arange(20.0, 39.0, 6.0)]
+    off_u, off_v = np.zeros_like(ut), np.zeros_like(vt)
+    for x0, x1, y0, y1 in boxes:
+        cell = np.ix_((LAT >= y0) & (LAT <= y1), (LON >= x0) & (LON <= x1))
+        off_u[cell], off_v[cell] = rng.normal(0, 1.0, 2)
+    uf, vf = ut + off_u, vt + off_v
+    inside = fe.box_vector_correlations(uf, vf, ut, vt, LON, LAT,
+                                        [(x0 + 0.2, x1 - 0.2, y0 + 0.2, y1 - 0.2)
+                                         for x0, x1, y0, y1 in boxes])
+    np.testing.assert_allclose(inside, 2.0, atol=1e-9)
+    assert fe.vector_correlation(uf, vf, ut, vt) < 1.4
+    un, vn = ut + _gaussian_noise(rng, 30.0), vt + _gaussian_noise(rng, 30.0)
+    both = fe.box_vector_correlations(un, vn, ut, vt, LON, LAT, boxes)
+    assert float(np.mean(both)) == pytest.approx(1.0, abs=0.15)
+    assert fe.vector_correlation(un, vn, ut, vt) == pytest.approx(1.0, abs=0.1)
+    # Boxes mostly on land are skipped.
+    land = np.ones_like(ut, bool)
+    land[:, :30] = False
+    skipped = fe.box_vector_correlations(un, vn, ut, vt, LON, LAT, boxes[-1:], mask=~land)
+    assert np.isnan(skipped).all()
+
+
+def test_random_boxes_inside_region():
+    boxes = fe.random_boxes((-160.0, -105.0, 15.0, 40.0), 6.0, 200, np.random.default_rng(0))
+    b = np.array(boxes)
+    assert b.shape == (200, 4)
+    assert np.all(b[:, 0] >= -160) and np.all(b[:, 1] <= -105)
+    assert np.all(b[:, 2] >= 15) and np.all(b[:, 3] <= 40)
+    np.testing.assert_allclose(b[:, 1] - b[:, 0], 6.0)
+    with pytest.raises(ValueError, match="does not fit"):
+        fe.random_boxes((-10.0, -6.0, 0.0, 10.0), 6.0, 3, np.random.default_rng(0))

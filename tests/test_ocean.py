@@ -5,6 +5,8 @@ import pytest
 import xarray as xr
 
 from strandrisk import forecast_error as fe
+from strandrisk import ocean as ocean_mod
+from strandrisk import ocean_calibration as oc
 from strandrisk.ocean import OceanSettings, SyntheticOcean
 from strandrisk.schema import check_currents
 from strandrisk.tides import OMEGA_K1, OMEGA_M2
@@ -167,3 +169,100 @@ def test_lazy_hindcast_equals_eager(ocean):
     np.testing.assert_array_equal(a.u.values, b.u.values)
     np.testing.assert_array_equal(a.v.values, b.v.values)
     assert b.attrs["synthetic"] == a.attrs["synthetic"]
+
+
+# --- the snapshot's mesoscale part and the error's structure (issue 12) ---------------
+def test_mean_flow_split_adds_up_and_separates_scales(ocean):
+    from strandrisk import mean_flow
+    from strandrisk.embedded import load_cmems_snapshot
+
+    st = ocean._static
+    s = ocean.settings
+    u, v = (np.where(st.ocean, np.asarray(
+        ocean_mod._interp_to(ocean_mod._fill_nearest(load_cmems_snapshot()[c]), st.lon,
+                             st.lat, c)), 0.0) for c in ("ugos", "vgos"))
+    ul, vl, um, vm = mean_flow.split(u, v, st.ocean, st.lat, sigma_deg=s.mean_lowpass_sigma_deg,
+                                     resolution_deg=s.resolution_deg)
+    np.testing.assert_allclose(ul + um, u, atol=1e-12)
+    np.testing.assert_allclose(st.u_mean, ul, atol=1e-6)  # the known part is the low-pass
+    sub = (slice(36, 240), slice(120, 420))  # open ocean, 150W-125W, 18N-35N
+    lon, lat, m = st.lon[sub[1]], st.lat[sub[0]], st.ocean[sub]
+    large = fe.variance_share_above([ul[sub], vl[sub]], lon, lat, 4.0, mask=m)
+    meso = fe.variance_share_above([um[sub], vm[sub]], lon, lat, 4.0, mask=m)
+    assert large > 0.4 and meso < 0.1 and large > 5 * meso
+    # The mesoscale part is where the snapshot's energy is (up to ~0.7 m/s).
+    assert 0.4 < np.abs(st.meso).max() < 1.0
+
+
+def test_mesoscale_part_drifts_west_and_nothing_stays_frozen(ocean):
+    s = ocean.settings
+    st = ocean._static
+    box = (-150.0, -130.0, 25.0, 30.0)
+    si, sj = ocean._box(box)
+    # At the ocean's start only generation 0 lives, at full weight: the snapshot's own
+    # (tapered) mesoscale field in place.
+    u0, v0 = ocean._meso_velocity(np.array([0.0]), si, sj)
+    np.testing.assert_allclose(u0[0], st.meso[si, sj].real, atol=1e-6)
+    # Ten days later, each row is the same field moved west by the Rossby-wave drift
+    # (times the envelope of the two generations then alive).
+    t = 10 * 86400.0
+    w = ocean.meso_generations.weight(np.array([t]))[0]
+    assert np.count_nonzero(w) == 2 and np.sum(w**2) == pytest.approx(1.0)
+    g0 = int(np.flatnonzero(ocean.meso_generations.t_mid_s == 0.0)[0])
+    u1, _ = ocean._meso_velocity(np.array([t]), si, sj)
+    row = 30
+    lat = st.lat[si][row]
+    c_deg = s.eddy_drift_mps_15n + (lat - 15) / 25 * (s.eddy_drift_mps_40n - s.eddy_drift_mps_15n)
+    shift = c_deg * t / (6371e3 * np.pi / 180 * np.cos(np.deg2rad(lat))) / s.resolution_deg
+    src = np.arange(sj.start, sj.stop) + shift
+    expect = np.interp(src, np.arange(st.lon.size), st.meso[si.start + row, :st.lon.size].real)
+    other = u1[0, row] - w[g0] * expect  # the second generation only
+    assert np.corrcoef(u1[0, row], expect)[0, 1] > 0.9
+    assert np.abs(other).max() < 0.5 * np.abs(expect).max() + 0.05
+    # Half a year on, the truth without tides has forgotten its start (mesoscale).
+    a = ocean.hindcast(T0, T0, box, tides=False)
+    b = ocean.hindcast(T0 + np.timedelta64(180, "D"), T0 + np.timedelta64(180, "D"), box,
+                       tides=False)
+    r = fe.vector_correlation(a.u.values - a.u.values.mean(), a.v.values - a.v.values.mean(),
+                              b.u.values - b.u.values.mean(), b.v.values - b.v.values.mean())
+    assert r < 0.5
+
+
+def test_forecast_at_is_the_forecast_at_that_lead(ocean):
+    full = ocean.forecast(T0, BOX)
+    at = ocean.forecast_at(T0, [0, 71, 120], BOX)
+    np.testing.assert_array_equal(at.u.values, full.u.values[[0, 71, 120]])
+    np.testing.assert_array_equal(at.v.values, full.v.values[[0, 71, 120]])
+    with pytest.raises(ValueError, match="whole hours in 0..120"):
+        ocean.forecast_at(T0, 121, BOX)
+
+
+def test_calibration_error_is_mesoscale(ocean):
+    """Issue 12's bands at 71 h, at the notebook's size (16 forecasts, whole region, 100
+    boxes each): only the lead-71 step is generated, so it is cheap."""
+    issues = oc.forecast_issues(ocean, 16, seed=0)
+    vals, curve = oc.error_structure(ocean, issues, n_boxes=100, progress=False)
+    band = oc.TARGETS
+    for key in ("box_vector_correlation_71h", "error_length_over_truth",
+                "error_share_above_4deg_minus_truth"):
+        assert band[key][1] <= vals[key] <= band[key][2], (key, vals[key])
+    assert band["vector_correlation_71h"][1] <= vals["vector_correlation_at_lead"] \
+        <= band["vector_correlation_71h"][2]
+    share = curve.share_kept.values
+    assert np.all(np.diff(share, axis=1) < 0)  # wider filters keep less
+    assert np.all(share[1] <= share[0] + 0.02)  # the error is no larger-scale than the truth
+
+
+def test_calibration_rmse_over_leads(ocean):
+    """RMSE (mean over leads) in its band: 8 forecasts over the whole region, every 12 h
+    of lead (the notebook pools 16, hourly)."""
+    leads = np.arange(0, 121, 12)
+    total = None
+    for t in oc.forecast_issues(ocean, 8, seed=0):
+        f = ocean.forecast_at(t, leads)
+        tr = ocean.hindcast(f.time.values[0], f.time.values[-1], step=np.timedelta64(12, "h"))
+        mo = fe.lead_moments(f, tr)
+        total = mo if total is None else total + mo
+    rmse = float(fe.skill_from_moments(total)["rmse_mps"].mean())
+    lo, hi = oc.TARGETS["forecast_rmse_mean_over_leads"][1:3]
+    assert lo <= rmse <= hi

@@ -136,10 +136,12 @@ class OceanSettings:
     tide_minor_ratio: float = 0.3  #: ellipse minor/major axis
 
     # --- forecast error ---------------------------------------------------------------
-    fc_eddy_pos_err_km: float = 15.0  #: eddy position error at lead 0 (analysis error)
+    #: eddy position error at lead 0 (analysis error). Tuned -> RMSE 0.18 with the
+    #: correlation held (issue 12: a larger analysis error, a slower growth; was 15 km)
+    fc_eddy_pos_err_km: float = 30.0
     #: its growth per day of lead. Tuned (with the mesoscale mean's) -> vector
     #: correlation at 71 h 0.63, pooled and in 6 deg boxes (issue 12; was 24 km/d)
-    fc_eddy_pos_err_km_per_d: float = 15.0
+    fc_eddy_pos_err_km_per_d: float = 11.0
     fc_eddy_amp_err: float = 0.1  #: log-amplitude error at lead 0
     fc_eddy_amp_err_per_d: float = 0.1  #: its growth per day of lead
     fc_eddy_p_missed: float = 0.1  #: eddies the forecast misses
@@ -148,10 +150,11 @@ class OceanSettings:
     #: share above 4 deg at most the truth's (issue 12; 0.45 carried most of the error)
     fc_wind_phase_err_per_d: float = 0.15
     fc_wind_local_memory_h: float = 12.0  #: e-folding lead at which the local wind is lost
-    fc_meso_pos_err_km: float = 15.0  #: position error of the snapshot's mesoscale at lead 0
+    #: position error of the snapshot's mesoscale at lead 0. Tuned as the eddies'
+    fc_meso_pos_err_km: float = 30.0
     #: its growth per day of lead. Tuned -> vector correlation at 71 h 0.63, pooled and
     #: in 6 deg boxes (as the eddies')
-    fc_meso_pos_err_km_per_d: float = 15.0
+    fc_meso_pos_err_km_per_d: float = 11.0
     fc_meso_amp_err: float = 0.1  #: log-amplitude error at lead 0
     fc_meso_amp_err_per_d: float = 0.1  #: its growth per day of lead
 
