@@ -74,8 +74,11 @@ def edge_taper(shape, taper_cells: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Generations:
-    """The truth's mesoscale generations: mid-life time (s since the ocean's start),
-    zonal and meridional offsets (deg) of the field sampled, and the lifetime (s)."""
+    """The truth's mesoscale generations.
+
+    Mid-life times (s since the ocean's start), zonal and meridional offsets (deg) of
+    the field each samples, and the common lifetime (s).
+    """
 
     t_mid_s: np.ndarray
     dlon_deg: np.ndarray
@@ -110,15 +113,17 @@ def draw_generations(rng: np.random.Generator, *, t_end_s: float, life_d: float,
 
 
 def westward_deg_per_s(lat, at_15n_mps: float, at_40n_mps: float) -> np.ndarray:
-    """Westward drift (deg of longitude per s, > 0) of features at ``lat``: linear in
-    latitude between the speeds at 15N and 40N (the eddies' Rossby-wave drift)."""
+    """Westward drift (deg of longitude per s, > 0) of features at ``lat``.
+
+    Linear in latitude between the speeds at 15N and 40N (the eddies' Rossby-wave drift).
+    """
     s = np.clip((np.asarray(lat, dtype=np.float64) - 15.0) / 25.0, 0.0, 1.0)
     c = at_15n_mps + s * (at_40n_mps - at_15n_mps)
     return c / (M_PER_DEG * np.cos(np.deg2rad(lat)))
 
 
 def periodic_field(u_meso, v_meso) -> np.ndarray:
-    """u + i v as complex64, (ny, 2 nx): the field twice side by side (zonal wrap)."""
+    """The field u + i v as complex64 (ny, 2 nx): twice side by side (the zonal wrap)."""
     w = (np.asarray(u_meso) + 1j * np.asarray(v_meso)).astype(np.complex64)
     return np.concatenate([w, w], axis=1)
 
