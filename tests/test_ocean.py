@@ -267,3 +267,28 @@ def test_calibration_rmse_over_leads(ocean):
     rmse = float(fe.skill_from_moments(total)["rmse_mps"].mean())
     lo, hi = oc.TARGETS["forecast_rmse_mean_over_leads"][1:3]
     assert lo <= rmse <= hi
+
+
+@pytest.mark.parametrize("steady", [True, False])
+def test_shifted_field_equals_brute_force_bilinear(steady):
+    """mean_flow.shifted (vectorised gathers) against a loop of periodic bilinear reads."""
+    from strandrisk import mean_flow
+
+    rng = np.random.default_rng(0)
+    f = rng.standard_normal((30, 50)) + 1j * rng.standard_normal((30, 50))
+    rows, col0, nlon = np.arange(5, 12, dtype=float), 7, 20
+    row_off = np.full(3, 0.3) if steady else np.array([0.3, 1.7, -2.2])
+    col_off = rng.uniform(-60, 60, (3, rows.size))
+    out = mean_flow.shifted(mean_flow.periodic_field(f.real, f.imag), rows, col0, nlon,
+                            row_off, col_off)
+    ref = np.zeros(out.shape, complex)
+    for t in range(3):
+        for i, r in enumerate(rows):
+            for j in range(nlon):
+                y, x = r + row_off[t], col0 + j + col_off[t, i]
+                y0, x0 = int(np.floor(y)), int(np.floor(x))
+                fy, fx = y - y0, x - x0
+                a = (1 - fx) * f[y0 % 30, x0 % 50] + fx * f[y0 % 30, (x0 + 1) % 50]
+                b = (1 - fx) * f[(y0 + 1) % 30, x0 % 50] + fx * f[(y0 + 1) % 30, (x0 + 1) % 50]
+                ref[t, i, j] = (1 - fy) * a + fy * b
+    np.testing.assert_allclose(out, ref, atol=1e-5)

@@ -146,14 +146,18 @@ def shifted(field2: np.ndarray, rows: np.ndarray, col0: int, nlon: int, row_off,
     fr = (r - r0).astype(np.float32)[:, :, None]
     r0 = r0.astype(np.int64) % ny
     r1 = (r0 + 1) % ny
-    blended = field2[r0]  # (T or 1, nlat, 2 nx): the rows blended first ...
-    blended += fr * (field2[r1] - blended)
     c = col0 + np.asarray(col_off, dtype=np.float64)  # (T, nlat)
     c0 = np.floor(c)
     fc = (c - c0).astype(np.float32)[:, :, None]
     start = c0.astype(np.int64) % nx
-    # ... then one contiguous window of nlon + 1 columns per (time, row).
-    windows = np.lib.stride_tricks.sliding_window_view(blended, nlon + 1, axis=2)
-    t_idx = np.zeros((1, 1), np.int64) if steady else np.arange(c.shape[0])[:, None]
-    a = windows[t_idx, np.arange(rows.size)[None, :], start]  # (T, nlat, nlon + 1)
+    # One contiguous window of nlon + 1 columns per (time, row) of a source row.
+    if steady:  # blend the two source rows once over the whole width, then gather
+        blended = field2[r0[0]]
+        blended += fr[0] * (field2[r1[0]] - blended)
+        windows = np.lib.stride_tricks.sliding_window_view(blended, nlon + 1, axis=1)
+        a = windows[np.arange(rows.size)[None, :], start]  # (T, nlat, nlon + 1)
+    else:  # a forecast: the source rows move with lead; gather both, then blend
+        windows = np.lib.stride_tricks.sliding_window_view(field2, nlon + 1, axis=1)
+        a = windows[r0, start]
+        a += fr * (windows[r1, start] - a)
     return a[:, :, :-1] + fc * (a[:, :, 1:] - a[:, :, :-1])

@@ -9,16 +9,20 @@ needs). Its ingredients are real where they can be:
   (`strandrisk.embedded.load_cmems_snapshot`), bilinear to 1/12 degree; its land NaNs
   are filled with the nearest ocean value before the land mask (real ETOPO1,
   `strandrisk.embedded.load_etopo`) zeroes land, so coastal cells keep onshore flow
-  (no artificial no-normal-flow wall);
+  (no artificial no-normal-flow wall). Only its large-scale part (a Gaussian low-pass)
+  is steady; its mesoscale part drifts westward, fades and is replaced by displaced
+  copies (`strandrisk.mean_flow`), so nothing in the truth stays frozen for a year;
 - **mesoscale eddies** (`strandrisk.eddies`): a seeded population table with the radii,
   amplitudes, lifetimes and westward drift of the observed eddy field;
 - **wind-driven drift** (`strandrisk.wind`): divergent, synoptic (days, 1000-4000 km);
 - **tides** (`strandrisk.tides`): M2 and K1, growing over shallow water (real depth).
 
-A forecast issued at 00 UTC of day n is hourly for 5 days (121 steps): the same mean
-flow, the eddies with position and amplitude errors that grow with lead time (some
-missed, some invented), the predictable part of the wind drift with a phase error
-growing with lead time plus an independent realisation of its unpredictable part, and
+A forecast issued at 00 UTC of day n is hourly for 5 days (121 steps): the same
+large-scale mean flow, the snapshot's mesoscale part and the eddies with position and
+amplitude errors that grow with lead time (some eddies missed, some invented), so its
+error is mesoscale like a real eddy-resolving forecast's (issue 12), the predictable
+part of the wind drift with a phase error growing with lead time plus an independent
+realisation of its unpredictable part, and
 no tides (HYCOM has none). Everything is analytic in (lon, lat, t) given small
 parameter tables drawn from the seed, so any window and box is generated alone, in
 time chunks, and agrees exactly with any other (never the whole year on a grid).
@@ -48,8 +52,9 @@ DAY = np.timedelta64(1, "D")
 
 SYNTHETIC_NOTE = (
     "SYNTHETIC ocean currents (strandrisk.ocean.SyntheticOcean), not observations or a "
-    "model run: real CMEMS DUACS geostrophic snapshot 2019-02-23 as mean flow + "
-    "synthetic mesoscale eddies, wind drift and M2/K1 tides over real ETOPO1 depth; "
+    "model run: real CMEMS DUACS geostrophic snapshot 2019-02-23 as mean flow (its "
+    "mesoscale part drifting and fading) + synthetic mesoscale eddies, wind drift and "
+    "M2/K1 tides over real ETOPO1 depth; "
     "calibrated to the paper's forecast RMSE 0.18 m/s, vector correlation 0.63 at 71 h "
     "and maximum speed 1.4 m/s"
 )
