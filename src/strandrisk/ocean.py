@@ -71,10 +71,12 @@ class OceanSettings:
     "C11": global eddy census from altimetry), read for the North-East Pacific
     (15-40N, east of 160W). Tuned with seed 0 (notebook 00, `strandrisk.ocean_calibration`):
     forecast RMSE (mean over leads) 0.18 m/s and vector correlation 0.63 at 71 h
-    (whole region, 16 forecasts of 2022: 0.187 and 0.639), maximum speed in 2022 1.4 m/s
-    (3-hourly: 1.31 m/s, in the Gulf of California); the free-floater stranding rate
-    1.67 % in 10 days was then measured, not tuned (1200 floaters, 12 start days of
-    2022: 1.75 % stranded, 3.17 % left the region against the paper's 1.78 %).
+    (whole region, 16 forecasts of 2022: 0.174 and 0.659), the same correlation inside
+    6 x 6 deg mission boxes (0.597), an error decorrelation length at most 1.5x the
+    truth's (70 vs 247 km) and an error variance share above 4 deg at most the truth's
+    (0.19 vs 0.43; issue 12), maximum speed in 2022 1.4 m/s (3-hourly: 1.41 m/s);
+    the free-floater stranding rate 1.67 % in 10 days is measured, not tuned
+    (notebook 01).
     """
 
     # --- domain and period -------------------------------------------------------
