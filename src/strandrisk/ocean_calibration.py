@@ -156,7 +156,8 @@ def error_structure(ocean, issues, *, lead_h: int = 71, region=None, box_deg: fl
     the truth at that time over ``region``; the Crosby vector correlation inside
     ``n_boxes`` random ``box_deg`` boxes (mission-sized; boxes under half ocean are
     skipped), averaged over boxes and forecasts, beside the pooled one; and over the
-    open-ocean ``scale_region``, the decorrelation length (km, 1/e) and the variance
+    open-ocean ``scale_region`` (the whole ``region`` where it does not contain it),
+    the decorrelation length (km, 1/e) and the variance
     share kept by box filters of ``widths_deg`` of the truth and of forecast - truth
     (u and v, all forecasts pooled).
 
@@ -167,6 +168,8 @@ def error_structure(ocean, issues, *, lead_h: int = 71, region=None, box_deg: fl
     region = as_region(region) if region is not None else PAPER_REGION
     boxes = fe.random_boxes(region, box_deg, n_boxes, np.random.default_rng([seed, 12]))
     sr = as_region(scale_region)
+    if not (region.contains(sr.lon_min, sr.lat_min) and region.contains(sr.lon_max, sr.lat_max)):
+        sr = region  # a small calibration region (e.g. the smoke preset's): use it whole
     box_corr, fields = [], {"truth": [], "error": []}
     moments = None
     for t in tqdm(list(issues), desc="error structure", disable=not progress, leave=False):
