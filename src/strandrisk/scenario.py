@@ -40,7 +40,8 @@ from .missions import MissionSettings
 #: Preset keys that only the synthetic ocean (the paper's region) uses.
 SYNTHETIC_ONLY_KEYS = ("ocean_seed", "ocean_region", "ocean_n_forecasts",
                        "ocean_n_shelf_forecasts", "ocean_max_speed_days",
-                       "ocean_max_speed_step_h", "ocean_spectrum_days", "ocean_n_drifters")
+                       "ocean_max_speed_step_h", "ocean_spectrum_days", "ocean_n_drifters",
+                       "ocean_n_boxes")
 #: Preset keys whose value must be empty with SSH-derived currents.
 _FILE_KEYS = ("hindcast_paths", "forecast_dir")
 
