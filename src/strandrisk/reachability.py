@@ -109,14 +109,20 @@ class SolverSettings:
         Spacing of the saved times in seconds (the horizon is split evenly).
     refine : int
         Solve on the currents' grid refined by this integer factor (bilinear currents).
-    target_margin_cells : float
-        The frozen target is the cells whose centre lies within ``r + margin * h`` of
-        the target centre. 0 (default, the paper's grid target): every frozen centre is
-        inside the true disc, so a vessel that follows the plan ends inside it; the
-        staircase shrinks the target by ~h/2 on average, so TTR is conservative by
-        about h / (2 speed). 0.5 makes the discrete target's mean radius ``r``: an
-        unbiased TTR map (first-order convergent), but plans then aim at the disc's
-        edge and may graze past it.
+    target_margin_cells : float or None
+        None (default): the signed-distance target (module docstring, "Target"): the
+        frozen cells are those whose centre lies inside the disc, holding the exact
+        J*'s linear extension, so that ``D* = 0`` on the true edge: an unbiased TTR
+        map, and plans that end inside the disc. A number selects the old staircase
+        target, kept for comparison: the cells whose centre lies within
+        ``r + margin * h`` of the centre, frozen at ``D* = 0``. 0 (the paper's grid
+        target): a vessel that follows the plan ends inside the disc, but the staircase
+        shrinks the target by ~h/2 on average, so TTR is late by about
+        h / (2 speed). 0.5 makes the staircase's mean radius ``r``: on average unbiased,
+        but plans then aim at the staircase's edge and may graze past the disc.
+    target_sigma_min : float
+        Signed-distance target only: the least normal entry speed of the frozen
+        values, as a fraction of the thrust (``sigma_min`` of the module docstring).
     """
 
     scheme: str = "weno3"
@@ -124,7 +130,8 @@ class SolverSettings:
     cfl: float = 0.75
     save_dt_s: float = 3600.0
     refine: int = 1
-    target_margin_cells: float = 0.0
+    target_margin_cells: float | None = None
+    target_sigma_min: float = 0.25
 
     @classmethod
     def with_accuracy(cls, accuracy: str, **kwargs) -> "SolverSettings":
@@ -144,9 +151,12 @@ class SolverSettings:
             raise ValueError(f"SolverSettings.cfl must be in (0, 1], got {self.cfl}")
         if not self.save_dt_s > 0:
             raise ValueError(f"SolverSettings.save_dt_s must be > 0, got {self.save_dt_s}")
-        if not self.target_margin_cells >= 0:
-            raise ValueError("SolverSettings.target_margin_cells must be >= 0, got "
+        if self.target_margin_cells is not None and not self.target_margin_cells >= 0:
+            raise ValueError("SolverSettings.target_margin_cells must be None or >= 0, got "
                              f"{self.target_margin_cells}")
+        if not 0 < self.target_sigma_min <= 1:
+            raise ValueError("SolverSettings.target_sigma_min must be in (0, 1], got "
+                             f"{self.target_sigma_min}")
         if int(self.refine) != self.refine or self.refine < 1:
             raise ValueError(f"SolverSettings.refine must be an integer >= 1, got {self.refine}")
 
@@ -291,6 +301,29 @@ def _window_start(unsafe, win, guard):
     return r0, c0, ok_r & ok_c
 
 
+def _frozen_value(phi, n_x, n_y, vx, vy, ueff, sigma_min, tau):
+    """J in a frozen target cell at ``tau``: ``phi / sigma - tau`` (seconds).
+
+    ``phi`` (m, <= 0) is the cell's signed distance to the disc edge and ``(n_x, n_y)``
+    the edge's outward unit normal. ``sigma = ueff - v . n`` is the speed at which the
+    best heading closes a straight edge against the local current ``v``: the slope of
+    the exact J* where it meets the edge from outside (``dJ/dn = 1 / sigma``, from
+    ``v . grad J - ueff |grad J| = -1`` with ``grad J`` normal to the edge). So J is the
+    exact J*'s linear extension into the disc and its zero level (``D* = 0``) is the
+    true edge, not the staircase of frozen centres.
+
+    Where ``sigma`` falls below ``sigma_min`` the slope ``1 / sigma`` is tapered to
+    ``sigma / sigma_min^2``, down to 0 (the staircase's ``D* = 0``) where the current
+    leaves the disc at least as fast as the vessel can enter it (``sigma <= 0``). No
+    arrival crosses that part of the edge, and a steep extension there would leak
+    through the scheme's dissipation into the cells outside, reaching them from where
+    they cannot reach (optimistic); tapered, it errs late there, never early.
+    """
+    sigma = ueff - (vx * n_x + vy * n_y)
+    slope = jnp.maximum(sigma, 0.0) / jnp.square(jnp.maximum(sigma, sigma_min))
+    return phi * slope - tau
+
+
 def _descent_slope(s_m, s_p):
     """Slope for the policy: the average, or on a ridge (s^- > 0 > s^+) the steeper side."""
     ridge = (s_m > 0) & (s_p < 0)
@@ -311,8 +344,14 @@ _KERNEL_COMPILER_OPTIONS = {
 @functools.partial(jax.jit, static_argnames=("scheme", "rk_order", "policy"),
                    compiler_options=_KERNEL_COMPILER_OPTIONS)
 def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_cap, j_high,
-                ueff, cfl, *, scheme, rk_order, policy=True):
+                ueff, cfl, tgt_geom, sigma_min, target_slopes, *, scheme, rk_order, policy=True):
     """Backward MTR from ``save_t[-1]``; returns TTR (h), J (h) and the policy slopes.
+
+    ``tgt_geom`` (3, ny, nx): the frozen cells' signed distance to the disc edge (m,
+    <= 0; all 0 for the old staircase target) and the edge's outward unit normal
+    (east, north); the frozen value is ``phi / max(ueff - v . n, sigma_min) - tau``
+    (`_frozen_value`). ``target_slopes`` (traced bool): keep the policy slopes in the
+    frozen cells (signed-distance target) or zero them (staircase).
 
     ``policy`` (static) False: no slopes (None in their place), TTR and J only.
 
@@ -346,6 +385,13 @@ def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_c
     def currents_at(t):
         i, w = _time_weights(field_t, t)
         return (1.0 - w) * u[i] + w * u[i + 1], (1.0 - w) * v[i] + w * v[i + 1]
+
+    phi, n_x, n_y = tgt_geom[0], tgt_geom[1], tgt_geom[2]
+
+    def frozen(J, tau):
+        """J with the frozen cells set to their value at ``tau`` (`_frozen_value`)."""
+        vx, vy = currents_at(t_end - tau)
+        return jnp.where(target, _frozen_value(phi, n_x, n_y, vx, vy, ueff, sigma_min, tau), J)
 
     k = schemes.HALF_WIDTH[scheme]
     win = _window_shape(obstacle.shape)
@@ -436,12 +482,17 @@ def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_c
             return J
 
         def step(J, tau):
-            """One TVD-RK step from tau (windowed where the unsafe cells fit, see above)."""
+            """One TVD-RK step from tau (windowed where the unsafe cells fit, see above).
+
+            Inside the target the stages integrate ``l = -1``; the step then resets the
+            frozen cells to their value at ``tau + dtau`` (which moves with the currents
+            at the target, `_frozen_value`).
+            """
             if not walled or win is None:
-                return step_full(J, tau)
+                return frozen(step_full(J, tau), tau + dtau)
             r0, c0, fits = _window_start(obstacle | (J > j_high), win, k + 2)
-            return jax.lax.cond(fits, lambda J: step_windowed(J, tau, r0, c0, fits),
-                                lambda J: step_full(J, tau), J)
+            return frozen(jax.lax.cond(fits, lambda J: step_windowed(J, tau, r0, c0, fits),
+                                       lambda J: step_full(J, tau), J), tau + dtau)
 
         def saved(J, j):
             """Saved time ``j``: D* = t_end + J* - t where J* <= 0 (paper), NaN elsewhere.
@@ -452,7 +503,7 @@ def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_c
             """
             vx, vy = currents_at(save_t[j])
             unsafe = obstacle | (J > j_high)
-            off = unsafe | target
+            off = unsafe | (target & ~target_slopes)
             # The walled policy slopes cost ~25 % of the gyre+obstacle kernel; a window
             # here as in `step_windowed` (wall-free slopes on the grid, pasted over by
             # the window's) measured slower still, 1.06-1.07x: the copies and ``cond``
@@ -479,7 +530,8 @@ def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_c
         def run(_):
             # reverse=True: the scan starts at t_end and stacks each output at its index,
             # so the tube comes out in ascending time with no reversal or concatenation.
-            return jax.lax.scan(interval_step, post(g0), jnp.arange(ns), reverse=True)[1]
+            return jax.lax.scan(interval_step, frozen(post(g0), f32(0.0)), jnp.arange(ns),
+                                reverse=True)[1]
 
         return run
 
@@ -516,6 +568,57 @@ def regrid_obstacles(obstacles, lat, lon) -> np.ndarray:
     a_lon = overlap(np.asarray(ob[LON].values, float), np.asarray(lon, float))
     m = np.asarray(ob.values, dtype=np.float32)
     return (a_lat.astype(np.float32) @ m @ a_lon.T.astype(np.float32)) > 0
+
+
+def _target_geometry(lon2, lat2, target, frozen, h_m):
+    """Signed distance (m) and outward unit normal of the disc edge at the frozen cells.
+
+    The disc is ``hypot(dlon, dlat) <= r`` in degrees (the paper's, and the
+    simulator's, arrival test). Its level function ``f = hypot(dlon, dlat) - r`` has
+    the metric gradient ``(f_lon / (M cos lat), f_lat / M)``; the signed distance is
+    ``f / |grad f|`` (exact to first order at the edge, where it matters) and the normal
+    ``grad f / |grad f|``. The distance is clipped at ``-4 h_m``, deeper than any
+    stencil reaches from outside (WENO5: 3 cells), so the value is bounded inside.
+
+    Returns
+    -------
+    (3, ny, nx) float32
+        ``phi`` (0 outside the frozen cells), ``n_east``, ``n_north`` (0 there too,
+        and at the centre, where the normal is undefined).
+    """
+    t_lon, t_lat, t_r = target
+    d_lon, d_lat = lon2 - t_lon, lat2 - t_lat
+    dist = np.hypot(d_lon, d_lat)
+    safe = np.where(dist > 0, dist, 1.0)
+    g_x = d_lon / safe / (M_PER_DEG * np.cos(np.deg2rad(lat2)))
+    g_y = d_lat / safe / M_PER_DEG
+    g = np.hypot(g_x, g_y)
+    centre = dist == 0
+    g = np.where(centre, 1.0 / M_PER_DEG, g)
+    phi = np.maximum((dist - t_r) / g, -4.0 * h_m)
+    use = ~centre
+    return np.stack([phi, np.where(use, g_x / g, 0.0),
+                     np.where(use, g_y / g, 0.0)]).astype(np.float32)
+
+
+def _steepened_terminal(g0, geom, frozen, u, v, field_s, t_end_s, ueff, sigma_min):
+    """``g0`` raised to the edge's extension ``phi / sigma + 1 s`` outside the disc.
+
+    The extension of `_frozen_value` (positive outside), with the currents at
+    ``t_end``: the cells next to the edge start at the slope that J* takes there (steep
+    where the current leaves the disc: ``1 / sigma``), not at the much flatter ``g0``,
+    whose jump down to the negative frozen values the scheme's dissipation would smear
+    outward, making those cells reachable at once (optimistic, for a day or more of
+    the horizon). Elsewhere ``g0`` stays (``phi / sigma <= g0`` or ``sigma <= 0``).
+    """
+    i = int(np.clip(np.searchsorted(field_s, t_end_s, side="right") - 1, 0, len(field_s) - 2))
+    w = float(np.clip((t_end_s - field_s[i]) / (field_s[i + 1] - field_s[i]), 0.0, 1.0))
+    vx = (1.0 - w) * u[i].astype(np.float64) + w * u[i + 1]
+    vy = (1.0 - w) * v[i].astype(np.float64) + w * v[i + 1]
+    sigma = ueff - (vx * geom[1] + vy * geom[2])
+    slope = np.maximum(sigma, 0.0) / np.square(np.maximum(sigma, sigma_min))
+    steep = np.maximum(geom[0], 0.0) * slope + 1.0
+    return np.where(frozen, g0, np.maximum(g0, steep)).astype(np.float32)
 
 
 def _refined(currents: xr.Dataset, refine: int) -> xr.Dataset:
@@ -622,10 +725,14 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
                          f"lon {lon[0]}..{lon[-1]}, lat {lat[0]}..{lat[-1]}")
     LON2, LAT2 = np.meshgrid(lon, lat)
     dist_deg = np.hypot(LON2 - t_lon, LAT2 - t_lat)
-    # Arrival is when the front reaches a frozen cell centre (see target_margin_cells).
-    # (A centre exactly on the circle is not inside: its cell pokes half out of the disc.)
+    # The frozen cells: centres strictly inside the disc (signed distance) or strictly
+    # within the staircase's margin. (Freezing a centre on the circle too would put one
+    # more frozen value next to the cells outside, whose leak through the scheme's
+    # dissipation is what limits the reachable set where the current leaves the disc.)
     h = min(dlon, dlat)
-    target_mask = dist_deg <= t_r + (s.target_margin_cells - 1e-6) * h
+    signed = s.target_margin_cells is None
+    margin = 0.0 if signed else s.target_margin_cells
+    target_mask = dist_deg <= t_r + (margin - 1e-6) * h
     if not target_mask.any():
         raise ValueError(f"solve_mtr: target radius {t_r} deg holds no cell centre of the "
                          f"{dlon:g} x {dlat:g} deg grid; refine the grid")
@@ -661,11 +768,19 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
     # (+1 s outside the frozen cells, so that J <= 0 at t_end exactly on the target.)
     g0 = np.where(target_mask, 0.0, np.maximum(dist_deg - t_r, 0.0) * M_PER_DEG
                   / (u_max_mps + v_max) + 1.0).astype(np.float32)
+    ueff = u_max_mps - disturbance_mps
+    inv_dx = 1.0 / (dlon * M_PER_DEG * np.cos(np.deg2rad(lat)))[:, None]
+    inv_dy = 1.0 / (dlat * M_PER_DEG)
+    if signed:
+        tgt_geom = _target_geometry(LON2, LAT2, (t_lon, t_lat, t_r), target_mask,
+                                    h_m=1.0 / min(inv_dx.min(), inv_dy))
+        g0 = _steepened_terminal(g0, tgt_geom, target_mask, u_arr, v_arr, field_s, span_s,
+                                 ueff, s.target_sigma_min * ueff)
+    else:  # the staircase: frozen at D* = 0 (phi = 0), no slopes inside
+        tgt_geom = np.zeros((3, *target_mask.shape), np.float32)
     # The obstacle cap, and the threshold above every obstacle-free value (J <= max g0).
     j_cap = float(2.0 * g0.max() + span_s + 3600.0)
     j_high = float(g0.max() + 0.25 * (j_cap - g0.max()))
-    inv_dx = 1.0 / (dlon * M_PER_DEG * np.cos(np.deg2rad(lat)))[:, None]
-    inv_dy = 1.0 / (dlat * M_PER_DEG)
 
     # Small inputs go in as numpy float32 (the jit's C++ path transfers them): each
     # ``jnp.asarray(x, f32)`` / ``jnp.float32(x)`` with a dtype change is an eager
@@ -677,6 +792,7 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
         np.asarray(field_s, f32), np.asarray(save_s, f32), np.asarray(inv_dx, f32),
         f32(inv_dy), target_mask, obstacle, g0,
         f32(j_cap), f32(j_high), f32(u_max_mps - disturbance_mps), f32(s.cfl),
+        tgt_geom, f32(s.target_sigma_min * (u_max_mps - disturbance_mps)), np.bool_(signed),
         scheme=s.scheme, rk_order=s.rk_order, policy=bool(policy))
     dims = (TIME, LAT, LON)
     variables = {
@@ -702,7 +818,9 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
             "u_max_mps": float(u_max_mps), "disturbance_mps": float(disturbance_mps),
             "obstacles": int(obstacles is not None), "t_end": str(t1),
             "substeps_per_save": int(n_sub),
-            **{f"solver_{k}": v for k, v in asdict(s).items()},
+            # (netCDF has no None: the target's kind by name, the margin only if any)
+            "solver_target": "signed_distance" if signed else "cells",
+            **{f"solver_{k}": v for k, v in asdict(s).items() if v is not None},
         },
     )
     return ds
