@@ -103,7 +103,8 @@ def test_zermelo_ttr_matches_closed_form_and_converges_linearly():
     PLON, PLAT = np.meshgrid(probe, probe)
     exact = closed_form_h(PLON, PLAT, target, c)
     use = (exact > 0) & (exact < 60.0)
-    errs = {0.0: [], 0.5: []}
+    # None: the signed-distance target (default); 0: the staircase (the old default).
+    errs = {None: [], 0.0: []}
     for res in (0.05, 0.025, 0.0125):
         ds = uniform(c, res)
         for margin in errs:
@@ -113,18 +114,70 @@ def test_zermelo_ttr_matches_closed_form_and_converges_linearly():
             assert np.isfinite(ttr[use]).all()
             e = (ttr - exact)[use]
             if margin == 0.0:
-                # The grid target (centres in the disc) is conservative by up to a cell
-                # at the ground speed (which is half the thrust against the current).
+                # The staircase (centres in the disc) is late by up to a cell at the
+                # ground speed (which is half the thrust against the current).
                 assert e.min() > -0.25 * crossing_h(res), (res, e.min())
                 assert np.abs(e).max() < 2.0 * crossing_h(res), (res, np.abs(e).max())
+                assert np.abs(e).mean() < 0.6 * crossing_h(res), (res, np.abs(e).mean())
             else:
-                # The unbiased target: within one cell's crossing time everywhere.
-                assert np.abs(e).max() < crossing_h(res), (res, np.abs(e).max())
-            assert np.abs(e).mean() < 0.6 * crossing_h(res), (res, margin, np.abs(e).mean())
+                # Signed distance: unbiased, a twentieth of a cell's crossing time on
+                # average (measured 0.007-0.03), a quarter at most (measured 0.12-0.2).
+                assert abs(e.mean()) < 0.05 * crossing_h(res), (res, e.mean())
+                assert np.abs(e).mean() < 0.05 * crossing_h(res), (res, np.abs(e).mean())
+                assert np.abs(e).max() < 0.3 * crossing_h(res), (res, np.abs(e).max())
             errs[margin].append(np.abs(e).mean())
     for margin, (e1, e2, e3) in errs.items():
         order = np.log2(e1 / e2), np.log2(e2 / e3)
-        assert min(order) >= 0.8, (margin, (e1, e2, e3), order)  # measured 0.85-1.02
+        # measured: staircase 0.85-1.02; signed distance 2.4
+        assert min(order) >= 0.8, (margin, (e1, e2, e3), order)
+    assert all(a < 0.25 * b for a, b in zip(errs[None], errs[0.0], strict=True))
+
+
+#: Zermelo problems for the error statistics: currents weaker and stronger than the
+#: thrust (0.1 m/s), a 0.1-degree disc, starts uniform in the box with a closed-form
+#: time below 48 h (benchmarks/bench_hj.py prints the same statistics beside
+#: hj_reachability's).
+ZERMELO_CURRENTS = ((0.03, 0.01), (-0.05, 0.04), (0.0, -0.08), (0.12, 0.05), (-0.1, -0.15),
+                    (0.2, 0.0))
+
+
+def zermelo_errors_h(res, settings, half=0.6, n=250, seed=0):
+    """Signed TTR errors (h) at random starts, bilinear in the map, over ZERMELO_CURRENTS.
+
+    NaN where the map calls a start unreachable (a corner of its cell is).
+    """
+    rng = np.random.default_rng(seed)
+    target = (0.0113, 0.0071, 0.1)
+    region = (-half, half, -half, half)
+    out = []
+    for c in ZERMELO_CURRENTS:
+        ds = analytic.uniform_current(*c, region=region, resolution_deg=res, times=TIMES)
+        sol = solve_mtr(ds, target, u_max_mps=U_MAX, settings=settings, policy=False)
+        lon, lat = rng.uniform(-half + 0.05, half - 0.05, (2, 8 * n))
+        exact = closed_form_h(lon, lat, target, c)
+        use = np.where((exact > 0) & (exact < 48.0))[0][:n]
+        pred = sol.ttr_h.isel(time=0).interp(lon=xr.DataArray(lon[use]),
+                                             lat=xr.DataArray(lat[use])).values
+        out.append(pred - exact[use])
+    return np.concatenate(out)
+
+
+def test_zermelo_error_statistics_at_1p39_km_and_their_order():
+    # The issue's acceptance: at 0.0125 deg (1.39 km) median |error| <= 1 h, p90 <= 2.5 h
+    # (the staircase: median 1.3 h, p90 4.3 h, mean +2.1 h; hj_reachability, whose
+    # target is the same staircase, in benchmarks/bench_hj.py).
+    e = zermelo_errors_h(0.0125, SolverSettings())
+    old = zermelo_errors_h(0.0125, SolverSettings(target_margin_cells=0.0))
+    assert np.isfinite(e).all() and np.isfinite(old).all()
+    med, p90 = np.median(np.abs(e)), np.percentile(np.abs(e), 90)
+    assert med <= 1.0 and p90 <= 2.5, (med, p90)  # measured 0.03 h, 1.1 h
+    assert p90 < 0.5 * np.percentile(np.abs(old), 90) and abs(e.mean()) < 0.5 * old.mean()
+    # The error falls at least linearly with the spacing (the mean |error|, which the
+    # cells near the strong currents' cone edges dominate).
+    m = [np.nanmean(np.abs(zermelo_errors_h(r, SolverSettings()))) for r in (0.05, 0.025)]
+    m.append(np.abs(e).mean())
+    order = np.log2(np.array(m[:-1]) / np.array(m[1:]))
+    assert order.min() >= 0.9, (m, order)  # measured 1.3-1.6
 
 
 def test_strong_current_unreachable_set_matches_closed_form():
@@ -247,6 +300,51 @@ def test_closed_loop_policy_never_strands_and_keeps_its_promise():
     assert (out_no.outcome.values == 2).mean() > 0.5
 
 
+def test_closed_loop_default_plan_arrives_inside_the_true_disc():
+    # The default (signed-distance) plan, flown on the true field by the simulator:
+    # every start that can reach the disc does, inside the true disc, in the closed
+    # form's minimum time within one 10-minute step (events are checked at step ends)
+    # plus 3 %. Currents weaker than, equal to and stronger than the thrust; starts one
+    # cell outside the disc all round (including where the current is tangent to it)
+    # and uniform in the box.
+    from strandrisk.simulation import simulate
+
+    target = (0.2113, 0.1071, 0.1)
+    rng = np.random.default_rng(4)
+    ring = target[2] + RES
+    arrived = flown = within_pred = 0
+    for c in [(0.03, 0.01), (-0.06, 0.05), (0.0, -0.09), (0.12, 0.05), (0.0, 0.15)]:
+        ds = uniform(c, RES)
+        sol = solve_mtr(ds, target, u_max_mps=U_MAX)
+        ang = np.r_[np.linspace(0, 2 * np.pi, 24, endpoint=False),
+                    np.arctan2(c[1], c[0]) + np.array([0.5, -0.5]) * np.pi]  # tangent
+        lon0 = np.r_[target[0] + ring * np.cos(ang), rng.uniform(-0.9, 0.9, 400)]
+        lat0 = np.r_[target[1] + ring * np.sin(ang), rng.uniform(-0.9, 0.9, 400)]
+        pred = sol.ttr_h.isel(time=0).interp(lon=xr.DataArray(lon0), lat=xr.DataArray(lat0)).values
+        exact = closed_form_h(lon0, lat0, target, c)
+        fly = np.isfinite(pred) & (pred > 0) & (exact < 60.0)
+        assert (np.isfinite(pred) | ~(exact < 48.0)).all(), c  # the map misses no start
+        t0 = ds.time.values[0]
+        out = simulate(ds, lon0[fly], lat0[fly], t0, duration=np.timedelta64(72, "h"),
+                       target=target, controller=SolutionController(sol), progress=False)
+        assert (out.outcome.values == 1).all(), (c, out.outcome.values)
+        d_deg = np.hypot(out.end_lon.values - target[0], out.end_lat.values - target[1])
+        assert (d_deg <= target[2]).all()
+        arrive_h = (out.end_time.values - t0) / np.timedelta64(1, "h")
+        late = arrive_h - exact[fly]
+        bad = late > 600 / 3600 + 0.03 * exact[fly]
+        assert late.min() > -1e-3 and not bad.any(), (c, late[bad], exact[fly][bad], pred[fly][bad])
+        miss = np.abs(arrive_h - pred[fly])
+        within_pred += int((miss <= np.maximum(600 / 3600, 0.03 * pred[fly])).sum())
+        arrived += int(fly.sum())
+        flown += int(np.isfinite(pred).sum())
+    assert arrived >= 250, arrived
+    # The map's own prediction: within max(one step, 3 %) for most starts; the rest are
+    # starts within a few cells of where the current leaves the disc, where TTR rises
+    # by hours per cell and the map (and its bilinear interpolation) errs late.
+    assert within_pred >= 0.6 * arrived, (within_pred, arrived)
+
+
 def test_disturbance_shrinks_the_reachable_set_monotonically():
     ds = uniform((0.05, 0.0))
     target = (0.3, 0.0, 0.1)
@@ -259,7 +357,8 @@ def test_disturbance_shrinks_the_reachable_set_monotonically():
         assert (b <= a).all()  # nested
         assert b.sum() < a.sum()  # strictly smaller
         both = a & b
-        assert (tb[both] >= ta[both] - 1e-3).all()
+        # (0.01 h: cells on the circle, D* = 0, hold up to 0.005 h of rounding)
+        assert (tb[both] >= ta[both] - 1e-2).all()
 
 
 def test_value_invariants_in_a_stationary_field():
