@@ -6,6 +6,10 @@ Two problems of the issue's size (200 x 200 grid, 5-day horizon, hourly saved va
   the thrust) and one obstacle of 1 x 1 degree on the 1/12-degree grid: wall times.
 * ``mission74`` -- the size a controller solves ~30 times per mission: a 74 x 74 box
   (1/12 degree) cut from ``gyre+obstacle`` (holding part of the obstacle), 5 days.
+* Zermelo error statistics (first, `error_statistics`) -- the TTR maps of the default
+  (signed-distance) target, the old staircase and the peer (whose target is the same
+  staircase) against the closed form at random starts, 6 currents weaker and stronger
+  than the thrust at 1.39 km spacing: median, p90 and mean signed error.
 * ``zermelo`` -- a uniform current of the same size (0.02-degree grid), where the
   minimum time to reach the disc has a closed form: wall times and each solver's
   error against it (cells with 0 < closed form < 100 h; the front near 120 h is
@@ -167,8 +171,64 @@ VARIANTS = (("high", True), ("high", False), ("medium", True), ("medium", False)
             ("very_high", True))
 
 
+#: The TTR error statistics of the issue (as tests/test_reachability.py's
+#: ``ZERMELO_CURRENTS``): uniform currents weaker and stronger than the thrust, a 0.1-degree
+#: disc, 0.0125-degree (1.39 km) grid over a 1.2-degree box, 3 days; starts uniform in
+#: the box with a closed-form time below 48 h, the map interpolated bilinearly there.
+STATS_CURRENTS = ((0.03, 0.01), (-0.05, 0.04), (0.0, -0.08), (0.12, 0.05), (-0.1, -0.15),
+                  (0.2, 0.0))
+STATS_TIMES = (T0, T0 + np.timedelta64(3, "D"), np.timedelta64(6, "h"))
+
+
+def error_statistics(tmp, res=0.0125, half=0.6, n=250, seed=0):
+    """Median, p90 and mean signed TTR error (h) of strandrisk (default, staircase), peer."""
+    rng = np.random.default_rng(seed)
+    target = (0.0113, 0.0071, 0.1)
+    errs = {"strandrisk default (signed distance)": [], "strandrisk staircase (margin 0)": [],
+            "hj_reachability high": []}
+    for k, c in enumerate(STATS_CURRENTS):
+        ds = analytic.uniform_current(*c, region=(-half, half, -half, half),
+                                      resolution_deg=res, times=STATS_TIMES)
+        lon, lat = rng.uniform(-half + 0.05, half - 0.05, (2, 8 * n))
+        ex = zermelo_time_s((lon - target[0]) * M_PER_DEG * np.cos(np.deg2rad(target[1])),
+                            (lat - target[1]) * M_PER_DEG, *c, U_MAX,
+                            target[2] * M_PER_DEG) / 3600.0
+        use = np.where((ex > 0) & (ex < 48.0))[0][:n]
+        pts = dict(lon=xr.DataArray(lon[use]), lat=xr.DataArray(lat[use]))
+        maps = {}
+        for label, margin in (("strandrisk default (signed distance)", None),
+                              ("strandrisk staircase (margin 0)", 0.0)):
+            sol = solve_mtr(ds, target, u_max_mps=U_MAX, policy=False,
+                            settings=SolverSettings(target_margin_cells=margin))
+            maps[label] = sol.ttr_h.isel(time=0)
+        problem, result = tmp / f"stats{k}.npz", tmp / f"stats{k}_hj.npz"
+        save_t = write_problem(problem, ds, None, target)
+        peer = run_peer(problem, result)
+        if peer is not None:
+            maps["hj_reachability high"] = xr.DataArray(
+                ttr_from_value(peer["value"], save_t), coords=maps[label].coords,
+                dims=maps[label].dims)
+        for label, m in maps.items():
+            errs[label].append(m.interp(**pts).values - ex[use])
+    out = {}
+    for label, e in errs.items():
+        if e:
+            e = np.concatenate(e)
+            a = np.abs(e[np.isfinite(e)])
+            out[label] = (float(np.median(a)), float(np.percentile(a, 90)),
+                          float(np.nanmean(e)), float(np.isnan(e).mean()), e.size)
+    return out
+
+
 def main():
     tmp = Path(tempfile.mkdtemp(prefix="bench_hj_"))
+    stats = error_statistics(tmp)
+    print("Zermelo TTR error at 1.39 km (0.0125 deg), 6 currents 0.03-0.2 m/s, random starts:")
+    print(f"  {'solver':38s} {'median |e| h':>12s} {'p90 |e| h':>10s} {'mean e h':>9s} "
+          f"{'missing':>8s} {'starts':>7s}")
+    for label, (med, p90, mean, miss, n) in stats.items():
+        print(f"  {label:38s} {med:12.3f} {p90:10.3f} {mean:+9.3f} {miss:8.4f} {n:7d}")
+    print(flush=True)
     rows = []
     sols = {}
     gyre, gyre_obs, gyre_target = gyre_problem()

@@ -11,10 +11,15 @@ cell (blocked corners are left out and the weights renormalised) and linearly in
 time. They are the solver's own one-sided slopes: the average of the left and right
 WENO slopes, on a ridge of J* (left slope > 0 > right slope) the steeper side, and next
 to an obstacle the Godunov wall slope, at which the heading cancels the current into
-the wall -- so a vessel slides along an obstacle edge instead of stalling on it.
+the wall -- so a vessel slides along an obstacle edge instead of stalling on it. With
+the default (signed-distance) target the frozen cells keep their slopes, which point
+into the disc, so the heading is continuous across the disc's edge and the vessel
+steers in until the simulator's arrival test fires on the true edge
+(`strandrisk.reachability`, "Target").
 
 Fallbacks (in this order). Where the interpolated slope vanishes (|grad J*| < 1e-9 s/m:
-inside the target, or all four corners blocked), outside the box, and past the
+where the value is flat -- deep inside the disc, inside the staircase target of
+``target_margin_cells`` -- or all four corners blocked), outside the box, and past the
 horizon (t later than the last saved time), the heading is straight for the target
 centre (local metric). Before the first saved time the first one is used. At the
 target centre itself the thrust is zero.

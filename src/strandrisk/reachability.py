@@ -16,9 +16,60 @@ Units and metric. Time in seconds, ``J`` in seconds, the gradient in s/m:
 ``dJ/dx = dJ/dlon / (M_PER_DEG cos lat)``, ``dJ/dy = dJ/dlat / M_PER_DEG``. The
 terminal cost outside the target is the degree distance to the disc converted to
 seconds at the largest ground speed, ``g = max(0, |x - x_c|_deg - r) M_PER_DEG /
-(u_max + max|v|)``, and 0 inside, so ``J <= 0`` is exactly the reachable set. The
-frozen target is the cells whose centre lies strictly inside the disc
-(`SolverSettings.target_margin_cells`), so a vessel that follows the plan ends inside it.
+(u_max + max|v|)`` (raised near the edge, below), so ``J <= 0`` is exactly the
+reachable set.
+
+Target (signed distance, the default; `SolverSettings.target_margin_cells`). The
+frozen cells are those whose centre lies strictly inside the disc. A grid cannot put
+the front on the disc's edge by freezing cells at ``D* = 0``: the front would start
+from the staircase of frozen centres, on average h/2 inside the edge, and every TTR
+would be late by about h / (2 ground speed) (the old default, kept as
+``target_margin_cells=0``). Instead each frozen cell holds the linear extension of
+the exact J* through the edge,
+
+    J = phi / sigma - tau,      sigma = (u_max - d) - v(x, t) . n,
+
+with ``phi <= 0`` its signed distance to the edge (metres, to first order from the
+degree-disc's level function) and ``n`` the edge's outward unit normal. Near a straight
+edge J* = distance / sigma outside: the best heading (straight at the edge) closes it
+at ``sigma``, and ``grad J* = n / sigma`` solves ``v . grad J - (u_max - d) |grad J| =
+-1``. So the cells outside see a value whose zero level is the true edge, and first-
+order upwinding across it is exact for that linear profile: no staircase bias. The
+cells step with ``l = -1`` and are reset to the formula after every step (it follows
+the currents at the target in time). Two guards keep the extension from ever making a
+cell reachable that is not:
+
+* where ``sigma < sigma_min`` (default a quarter of the thrust) the slope ``1 / sigma``
+  tapers to ``sigma / sigma_min^2`` and to 0 where ``sigma <= 0``: where the current
+  leaves the disc as fast as the vessel can enter nothing arrives through the edge, and
+  a steep negative extension there would leak into the cells outside through the
+  Lax-Friedrichs dissipation. The taper errs late, never early.
+* the terminal cost outside is raised to the same extension, ``max(g, phi / sigma +
+  1 s)``: else the jump from the flat ``g`` down to the (negative) frozen values at
+  ``t_end`` is smeared outward and the cells beside the edge count as reached at once
+  for a day or more of the horizon (measured).
+
+Measured against the Zermelo closed form (tests/test_reachability.py,
+benchmarks/bench_hj.py): median |TTR error| 0.03 h and p90 0.9 h at 1.39 km over six
+currents from 0.3x to 2x the thrust (the staircase: 1.3 h, 3.9 h, mean +2.0 h), order
+1.3-1.6 in the mean |error| (2.4 on a weak current).
+
+Why a vessel that follows the plan ends inside the true disc. The policy slopes are
+kept in the frozen cells (they are zeroed only for the staircase), so the heading
+``-grad J`` is defined on both sides of the edge: outside, near the edge, it is
+``-n``, the heading that closes the edge at ``sigma > 0`` wherever the map says the
+start is reachable through there; inside it points inward too (``grad (phi / sigma)``
+has the radial component ``1 / sigma > 0``). Where the interpolated slope vanishes
+(the value is flat: the disc's centre, all four corners blocked) `policy_thrust` heads
+for the centre. Along the plan J decreases at rate 1 (``dJ/dt = -1`` on the optimal
+path, the HJ equation) and its zero level is the true edge, so the vessel reaches
+``D* = 0`` on or inside the true edge: the simulator's arrival test
+(``hypot(dlon, dlat) <= r``) fires there, not at a grid staircase that may lie
+outside the disc (``target_margin_cells=0.5``: plans aim at the staircase and may graze
+past). With ``target_margin_cells=0`` the staircase lies inside the disc, arrival is
+as safe, but the map is late. The closed-loop test flies the plan from starts one
+cell outside the disc all round (current tangent included) and uniform in the box:
+every one arrives inside the disc within one step + 3 % of the closed-form time.
 
 Hamiltonian (robust HJI for a disturbance of bound ``d``, which maximises):
 
@@ -570,7 +621,7 @@ def regrid_obstacles(obstacles, lat, lon) -> np.ndarray:
     return (a_lat.astype(np.float32) @ m @ a_lon.T.astype(np.float32)) > 0
 
 
-def _target_geometry(lon2, lat2, target, frozen, h_m):
+def _target_geometry(lon2, lat2, target, h_m):
     """Signed distance (m) and outward unit normal of the disc edge at the frozen cells.
 
     The disc is ``hypot(dlon, dlat) <= r`` in degrees (the paper's, and the
@@ -583,8 +634,9 @@ def _target_geometry(lon2, lat2, target, frozen, h_m):
     Returns
     -------
     (3, ny, nx) float32
-        ``phi`` (0 outside the frozen cells), ``n_east``, ``n_north`` (0 there too,
-        and at the centre, where the normal is undefined).
+        ``phi`` (negative in the frozen cells, positive outside: `_steepened_terminal`
+        uses it there), ``n_east``, ``n_north`` (0 at the centre, where the normal is
+        undefined).
     """
     t_lon, t_lat, t_r = target
     d_lon, d_lat = lon2 - t_lon, lat2 - t_lat
@@ -610,6 +662,10 @@ def _steepened_terminal(g0, geom, frozen, u, v, field_s, t_end_s, ueff, sigma_mi
     whose jump down to the negative frozen values the scheme's dissipation would smear
     outward, making those cells reachable at once (optimistic, for a day or more of
     the horizon). Elsewhere ``g0`` stays (``phi / sigma <= g0`` or ``sigma <= 0``).
+    Far out too the steeper ``g`` is the better one: nearer J*'s own slope beyond the
+    front, it leaves a weaker kink there for the scheme to smear into the tube (capped
+    at 3 cells from the edge, the p90 error of the issue's Zermelo set rose from 0.90 h
+    to 1.13 h).
     """
     i = int(np.clip(np.searchsorted(field_s, t_end_s, side="right") - 1, 0, len(field_s) - 2))
     w = float(np.clip((t_end_s - field_s[i]) / (field_s[i + 1] - field_s[i]), 0.0, 1.0))
@@ -772,8 +828,8 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
     inv_dx = 1.0 / (dlon * M_PER_DEG * np.cos(np.deg2rad(lat)))[:, None]
     inv_dy = 1.0 / (dlat * M_PER_DEG)
     if signed:
-        tgt_geom = _target_geometry(LON2, LAT2, (t_lon, t_lat, t_r), target_mask,
-                                    h_m=1.0 / min(inv_dx.min(), inv_dy))
+        h_m = 1.0 / min(inv_dx.min(), inv_dy)  # the largest cell side, m
+        tgt_geom = _target_geometry(LON2, LAT2, (t_lon, t_lat, t_r), h_m=h_m)
         g0 = _steepened_terminal(g0, tgt_geom, target_mask, u_arr, v_arr, field_s, span_s,
                                  ueff, s.target_sigma_min * ueff)
     else:  # the staircase: frozen at D* = 0 (phi = 0), no slopes inside
