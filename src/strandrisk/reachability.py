@@ -67,9 +67,13 @@ path, the HJ equation) and its zero level is the true edge, so the vessel reache
 (``hypot(dlon, dlat) <= r``) fires there, not at a grid staircase that may lie
 outside the disc (``target_margin_cells=0.5``: plans aim at the staircase and may graze
 past). With ``target_margin_cells=0`` the staircase lies inside the disc, arrival is
-as safe, but the map is late. The closed-loop test flies the plan from starts one
-cell outside the disc all round (current tangent included) and uniform in the box:
-every one arrives inside the disc within one step + 3 % of the closed-form time.
+as safe, but the map is late. This is the continuum argument; the discrete map errs
+(late, mostly) beside the edge where the current leaves the disc, so it is checked by
+flying: the closed-loop test flies the plan from starts one cell outside the disc all
+round (current tangent included) and uniform in the box, currents 0.3-1.6x the
+thrust: all 274 reachable starts arrive inside the disc within one step + 3 % of the
+closed-form time. (At a current equal to the thrust, or twice it, a few starts were
+seen to arrive hours late or be swept past: README, "Known limits".)
 
 Hamiltonian (robust HJI for a disturbance of bound ``d``, which maximises):
 
