@@ -281,8 +281,9 @@ def test_closed_loop_policy_never_strands_and_keeps_its_promise():
     assert (out.outcome.values == 1).all()  # all succeed, none strands
     arrive_h = (out.end_time.values - t0) / np.timedelta64(1, "h")
     rel = (arrive_h - pred[safe]) / pred[safe]
-    # Never late; early by the grid target's conservatism (~h/2 at the ground speed).
-    assert rel.max() < 0.03 and rel.min() > -0.15 and np.abs(rel).mean() < 0.07, rel
+    # Never late; early by up to a tenth near the obstacle's shadow (resolution-limited),
+    # 3.1 % on average (the staircase target, ~h/2 at the ground speed late: 5.7 %).
+    assert rel.max() < 0.03 and rel.min() > -0.15 and np.abs(rel).mean() < 0.045, rel
     # Starts in the cells that touch the obstacle or its shadow (the resolution-limited
     # edge): the policy slides along, it never stalls or strands there.
     finite = np.isfinite(sol.ttr_h.values[0])
