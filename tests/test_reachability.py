@@ -591,12 +591,10 @@ def test_windowed_walled_scheme_equals_the_whole_grid_one(case, monkeypatch):
     for name in ("value", "ttr_h"):
         a, b = windowed[name].values, whole[name].values
         assert (np.isfinite(a) == np.isfinite(b)).all(), name
-        # (float32 rounding: relative where the unreachable cells' values reach 500 h)
-        np.testing.assert_allclose(a, b, atol=1e-3, rtol=2e-5, equal_nan=True)
+        np.testing.assert_allclose(a, b, atol=1e-3, rtol=0, equal_nan=True)
     for name in ("dvalue_dx", "dvalue_dy"):
-        # (s/m, up to ~7 here; J agrees to float32 rounding, ~1e-4 relative after 72 h,
-        # up to 2e-3 h where it is ~100 h: 2e-3 s/m over a 2.8 km cell)
-        np.testing.assert_allclose(windowed[name].values, whole[name].values, atol=3e-3,
+        # (s/m, up to ~7 here; J agrees to float32 rounding, ~1e-4 relative after 72 h)
+        np.testing.assert_allclose(windowed[name].values, whole[name].values, atol=1e-4,
                                    rtol=1e-3)
     if case == "small_obstacle":  # no shadow (u_max > |c|): the window always fits
         inf = ~np.isfinite(windowed.value.values)

@@ -657,7 +657,7 @@ def _target_geometry(lon2, lat2, target, h_m):
                      np.where(use, g_y / g, 0.0)]).astype(np.float32)
 
 
-def _steepened_terminal(g0, geom, frozen, u, v, field_s, t_end_s, ueff, sigma_min):
+def _steepened_terminal(g0, geom, frozen, u, v, field_s, t_end_s, ueff, sigma_min, h_m):
     """``g0`` raised to the edge's extension ``phi / sigma + 1 s`` outside the disc.
 
     The extension of `_frozen_value` (positive outside), with the currents at
@@ -666,10 +666,12 @@ def _steepened_terminal(g0, geom, frozen, u, v, field_s, t_end_s, ueff, sigma_mi
     whose jump down to the negative frozen values the scheme's dissipation would smear
     outward, making those cells reachable at once (optimistic, for a day or more of
     the horizon). Elsewhere ``g0`` stays (``phi / sigma <= g0`` or ``sigma <= 0``).
-    Far out too the steeper ``g`` is the better one: nearer J*'s own slope beyond the
-    front, it leaves a weaker kink there for the scheme to smear into the tube (capped
-    at 3 cells from the edge, the p90 error of the issue's Zermelo set rose from 0.90 h
-    to 1.13 h).
+
+    The raise is a tent over the first ``2 band`` of distance (``phi`` rising to
+    ``band``, 3 cells of ``h_m``, then back to 0): beyond it ``g`` is ``g0`` exactly, so
+    where a start cannot reach, the plan still steers to end as near the disc as it can
+    (``g0`` is the distance), not toward wherever the local current at ``t_end`` points
+    at the disc (``1 / sigma`` far out: steeper by up to 60x where it does).
     """
     i = int(np.clip(np.searchsorted(field_s, t_end_s, side="right") - 1, 0, len(field_s) - 2))
     w = float(np.clip((t_end_s - field_s[i]) / (field_s[i + 1] - field_s[i]), 0.0, 1.0))
@@ -677,7 +679,9 @@ def _steepened_terminal(g0, geom, frozen, u, v, field_s, t_end_s, ueff, sigma_mi
     vy = (1.0 - w) * v[i].astype(np.float64) + w * v[i + 1]
     sigma = ueff - (vx * geom[1] + vy * geom[2])
     slope = np.maximum(sigma, 0.0) / np.square(np.maximum(sigma, sigma_min))
-    steep = np.maximum(geom[0], 0.0) * slope + 1.0
+    band = 3.0 * h_m
+    phi = np.maximum(geom[0], 0.0)
+    steep = np.minimum(phi, np.maximum(2.0 * band - phi, 0.0)) * slope + 1.0
     return np.where(frozen, g0, np.maximum(g0, steep)).astype(np.float32)
 
 
@@ -835,7 +839,7 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
         h_m = 1.0 / min(inv_dx.min(), inv_dy)  # the largest cell side, m
         tgt_geom = _target_geometry(LON2, LAT2, (t_lon, t_lat, t_r), h_m=h_m)
         g0 = _steepened_terminal(g0, tgt_geom, target_mask, u_arr, v_arr, field_s, span_s,
-                                 ueff, s.target_sigma_min * ueff)
+                                 ueff, s.target_sigma_min * ueff, h_m)
     else:  # the staircase: frozen at D* = 0 (phi = 0), no slopes inside
         tgt_geom = np.zeros((3, *target_mask.shape), np.float32)
     # The obstacle cap, and the threshold above every obstacle-free value (J <= max g0).
