@@ -121,14 +121,14 @@ def test_zermelo_ttr_matches_closed_form_and_converges_linearly():
                 assert np.abs(e).mean() < 0.6 * crossing_h(res), (res, np.abs(e).mean())
             else:
                 # Signed distance: unbiased, a twentieth of a cell's crossing time on
-                # average (measured 0.007-0.03), a quarter at most (measured 0.12-0.2).
+                # average (measured 0.01-0.04), 0.3 at most (measured 0.13-0.25).
                 assert abs(e.mean()) < 0.05 * crossing_h(res), (res, e.mean())
                 assert np.abs(e).mean() < 0.05 * crossing_h(res), (res, np.abs(e).mean())
                 assert np.abs(e).max() < 0.3 * crossing_h(res), (res, np.abs(e).max())
             errs[margin].append(np.abs(e).mean())
     for margin, (e1, e2, e3) in errs.items():
         order = np.log2(e1 / e2), np.log2(e2 / e3)
-        # measured: staircase 0.85-1.02; signed distance 2.4
+        # measured: staircase 0.85-1.02; signed distance 1.8-2.1
         assert min(order) >= 0.8, (margin, (e1, e2, e3), order)
     assert all(a < 0.25 * b for a, b in zip(errs[None], errs[0.0], strict=True))
 
@@ -170,7 +170,7 @@ def test_zermelo_error_statistics_at_1p39_km_and_their_order():
     old = zermelo_errors_h(0.0125, SolverSettings(target_margin_cells=0.0))
     assert np.isfinite(e).all() and np.isfinite(old).all()
     med, p90 = np.median(np.abs(e)), np.percentile(np.abs(e), 90)
-    assert med <= 1.0 and p90 <= 2.5, (med, p90)  # measured 0.03 h, 1.1 h
+    assert med <= 1.0 and p90 <= 2.5, (med, p90)  # measured 0.03 h, 1.13 h
     assert p90 < 0.5 * np.percentile(np.abs(old), 90) and abs(e.mean()) < 0.5 * old.mean()
     # The error falls at least linearly with the spacing (the mean |error|, which the
     # cells near the strong currents' cone edges dominate).

@@ -50,9 +50,9 @@ cell reachable that is not:
   for a day or more of the horizon (measured).
 
 Measured against the Zermelo closed form (tests/test_reachability.py,
-benchmarks/bench_hj.py): median |TTR error| 0.03 h and p90 0.9 h at 1.39 km over six
+benchmarks/bench_hj.py): median |TTR error| 0.03 h and p90 1.1 h at 1.39 km over six
 currents from 0.3x to 2x the thrust (the staircase: 1.3 h, 3.9 h, mean +2.0 h), order
-1.3-1.6 in the mean |error| (2.4 on a weak current).
+1.3-1.6 in the mean |error| (1.8-2.1 on a weak current).
 
 Why a vessel that follows the plan ends inside the true disc. The policy slopes are
 kept in the frozen cells (they are zeroed only for the staircase), so the heading
