@@ -71,7 +71,7 @@ as safe, but the map is late. This is the continuum argument; the discrete map e
 (late, mostly) beside the edge where the current leaves the disc, so it is checked by
 flying: the closed-loop test flies the plan from starts one cell outside the disc all
 round (current tangent included) and uniform in the box, currents 0.3-1.6x the
-thrust: all 274 reachable starts arrive inside the disc within one step + 3 % of the
+thrust: all 275 reachable starts arrive inside the disc within one step + 3 % of the
 closed-form time. (At a current equal to the thrust, or twice it, a few starts were
 seen to arrive hours late or be swept past: README, "Known limits".)
 
