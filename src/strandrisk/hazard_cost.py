@@ -145,12 +145,16 @@ def raise_caps(j_cap, j_high, budget_s):
 # ------------------------------------------------------------------ hours in hazard
 @jax.jit
 def _hazard_hours_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, free, gx, gy,
-                         h, h_t, ueff, cfl):
+                         h, h_t, ueff, cfl, tgt_geom, sigma_min):
     """Hours in hazard and arrival (0..1) along the feedback, (ns, ny, nx) each.
 
     Backward from ``save_t[-1]``: ``H`` (s) with source ``h``, ``A`` (1 in the target,
     0 elsewhere at ``t_end``) without one: ``A >= 1/2`` where the route arrives in time.
+    In the frozen target cells ``H = h x`` the signed-distance extension (s, <= 0, 0 for
+    the staircase target), as the value's frozen cells carry ``(1 + w h)`` x it.
     """
+    from .reachability import _frozen_value  # (a cycle at import time, none at trace)
+
     t_end = save_t[-1]
     interval = save_t[1] - save_t[0]
     rate_max = jnp.max((jnp.abs(u) + ueff) * inv_dx + (jnp.abs(v) + ueff) * inv_dy)
@@ -189,7 +193,10 @@ def _hazard_hours_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, free, gx
             H, A = HA
             dH = upwind(H, ok, fx, 1, inv_dx) + upwind(H, ok, fy, 0, inv_dy)
             dA = upwind(A, ok, fx, 1, inv_dx) + upwind(A, ok, fy, 0, inv_dy)
-            H = jnp.where(target | ~ok, 0.0, H + dtau * (dH + _field_at(h, h_t, t)))
+            h_now = _field_at(h, h_t, t)
+            ext = _frozen_value(tgt_geom[0], tgt_geom[1], tgt_geom[2], vx, vy, ueff,
+                                sigma_min, 0.0)
+            H = jnp.where(target, h_now * ext, jnp.where(~ok, 0.0, H + dtau * (dH + h_now)))
             A = jnp.where(target, 1.0, jnp.where(ok, A + dtau * dA, 0.0))
             return H, A
 
@@ -207,10 +214,12 @@ def _hazard_hours_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, free, gx
 
 
 def hazard_variables(ttr_h, value_h, gxs, gys, *, weight, budget_s, u, v, field_s, save_s,
-                     inv_dx, inv_dy, target, hazard_h_in, hazard_t, ueff, cfl, dims):
+                     inv_dx, inv_dy, target, hazard_h_in, hazard_t, ueff, cfl, dims,
+                     tgt_geom, sigma_min):
     """``ttr_h``, ``cost_h`` and ``hazard_h`` of a hazard solve (dict of Dataset variables).
 
-    ``ttr_h``, ``value_h`` are the kernel's (hours); ``budget_s`` the raised terminal cost.
+    ``ttr_h``, ``value_h`` are the kernel's (hours); ``budget_s`` the raised terminal cost;
+    ``tgt_geom``, ``sigma_min`` the target's signed-distance geometry (`solve_mtr`).
     """
     f32 = np.float32
     value_h = np.asarray(value_h)
@@ -218,7 +227,8 @@ def hazard_variables(ttr_h, value_h, gxs, gys, *, weight, budget_s, u, v, field_
     hours, arrives = (np.asarray(x) for x in _hazard_hours_kernel(
         u, v, np.asarray(field_s, f32), np.asarray(save_s, f32), np.asarray(inv_dx, f32),
         f32(inv_dy), target, jnp.asarray(free), gxs, gys, jnp.asarray(hazard_h_in),
-        np.asarray(hazard_t, f32), f32(ueff), f32(0.9)))
+        np.asarray(hazard_t, f32), f32(ueff), f32(0.9), np.asarray(tgt_geom, f32),
+        f32(sigma_min)))
     left_h = ((save_s[-1] - save_s) / 3600.0)[:, None, None]
     if weight == 0:
         ttr = np.asarray(ttr_h)

@@ -447,9 +447,19 @@ def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_c
     phi, n_x, n_y = tgt_geom[0], tgt_geom[1], tgt_geom[2]
 
     def frozen(J, tau):
-        """J with the frozen cells set to their value at ``tau`` (`_frozen_value`)."""
-        vx, vy = currents_at(t_end - tau)
-        return jnp.where(target, _frozen_value(phi, n_x, n_y, vx, vy, ueff, sigma_min, tau), J)
+        """J with the frozen cells set to their value at ``tau`` (`_frozen_value`).
+
+        With a running cost the sub-cell way in from the edge costs ``1 + w h`` per
+        second too: the scheme charges it over the whole cell outside, so the extension
+        inside is scaled alike (else every route pays ``w h`` x the sub-cell time twice).
+        """
+        t = t_end - tau
+        vx, vy = currents_at(t)
+        ext = _frozen_value(phi, n_x, n_y, vx, vy, ueff, sigma_min, 0.0)  # s, <= 0
+        lc = cost_at(t)
+        if lc is not None:
+            ext = ext * (1.0 + lc)
+        return jnp.where(target, ext - tau, J)
 
     k = schemes.HALF_WIDTH[scheme]
     win = _window_shape(obstacle.shape)
@@ -897,7 +907,8 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
             ttr_h, value_h, gxs, gys, weight=w_hazard, budget_s=budget_s, u=u_arr, v=v_arr,
             field_s=field_s, save_s=save_s, inv_dx=inv_dx, inv_dy=inv_dy,
             target=target_mask, hazard_h_in=hz[0], hazard_t=hz[1],
-            ueff=u_max_mps - disturbance_mps, cfl=s.cfl, dims=dims))
+            ueff=u_max_mps - disturbance_mps, cfl=s.cfl, dims=dims, tgt_geom=tgt_geom,
+            sigma_min=s.target_sigma_min * (u_max_mps - disturbance_mps)))
     if policy:
         variables["dvalue_dx"] = (dims, np.asarray(gxs), {
             "units": "s m-1", "long_name": "eastward slope of J* for the policy"})
