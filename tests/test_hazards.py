@@ -167,3 +167,30 @@ def test_dataset_is_the_maximum_of_components_and_exposure_matches_by_hand():
     assert ex["east_h"][0] == pytest.approx(10.0)
     assert ex["hazard_h"][0] == pytest.approx(10.0)
     assert ex["south_km"][0] == pytest.approx(starts_south * 0.1 * 111.195, rel=1e-3)
+
+
+def test_demo_starts_can_be_kept_to_routes_that_meet_a_hazard():
+    """The notebook-07 filter: with a north-south band (lon 0.1..0.3) west of the target,
+    only starts in the band or beyond it are kept, none from the target's side."""
+    from strandrisk import analytic, hazard_study
+    from strandrisk.reachability import solve_mtr
+
+    t0 = np.datetime64("2022-01-01T00", "ns")
+    times = (t0, t0 + np.timedelta64(2, "D"), np.timedelta64(6, "h"))
+    still = analytic.uniform_current(0.0, 0.0, region=(-1.0, 1.0, -1.0, 1.0),
+                                     resolution_deg=0.05, times=times)
+    target = (0.6, 0.0, 0.1)
+    sol = solve_mtr(still, target, u_max_mps=1.0, policy=False)
+    band = xr.DataArray((np.abs(still.lon.values - 0.2) < 0.1)[None, :]
+                        * np.ones((still.lat.size, 1)), dims=("lat", "lon"),
+                        coords={"lat": still.lat.values, "lon": still.lon.values},
+                        name="hazard_band").astype(np.float32)
+    layer = hazards.hazard_dataset(band)
+    lon, lat = hazard_study.reachable_starts(sol, 200, seed=0, ttr_min_h=1.0, ttr_max_h=60.0,
+                                             hazard=layer, target=target)
+    assert lon.size > 50 and (lon < 0.3).all() and (lon < 0.1).mean() > 0.5
+    every = hazard_study.reachable_starts(sol, 10_000, seed=0, ttr_min_h=1.0, ttr_max_h=60.0)
+    assert (every[0] > 0.3).any()  # without the filter the near side is drawn too
+    with pytest.raises(ValueError, match="meets the hazard"):
+        hazard_study.reachable_starts(sol, 5, seed=0, ttr_min_h=1.0, ttr_max_h=2.0,
+                                      hazard=layer, target=target)

@@ -48,12 +48,13 @@ hz_lane_half_width_km: 10.0   # half width of the lane band [km]
 hz_box: [-122.5, -119.5, 32.5, 35.0]   # demo box [lon_min, lon_max, lat_min, lat_max] deg
 hz_start: "2022-03-01T00"   # start of the demo horizon (UTC)
 hz_horizon_h: 96.0   # demo horizon [h]
-hz_target: [-121.5, 33.8, 0.1]   # demo target [lon, lat, radius deg]
+hz_target: [-121.3, 33.3, 0.1]   # demo target [lon, lat, radius deg]: just north of a lane, so the crossing starts must meet it
 hz_weights: [0.0, 0.5, 1.0, 2.0, 5.0]   # hazard weights flown in the demo [-]
 hz_n_starts: 12   # starts flown per weight [-]
 hz_ttr_min_h: 24.0   # starts: shortest plain time-to-reach [h]
-hz_ttr_max_h: 72.0   # starts: longest plain time-to-reach [h]
+hz_ttr_max_h: 90.0   # starts: longest plain time-to-reach [h]
 hz_seed: 0   # seed of the starts [-]
+hz_starts_meet_hazard: true   # demo starts only where the straight route to the target meets a lane [-]
 hz_ship_radius_km: 15.0   # radius of the ship's exclusion zone [km]
 hz_bench_missions: 20   # hazard missions kept [-]
 hz_bench_max_draws: 100   # missions drawn at most to find them [-]

@@ -15,7 +15,7 @@ from .grid import region_axes
 from .reachability import SolutionController, solve_mtr
 
 __all__ = ["region_layers", "layer_shares", "reachable_starts", "fly_weights",
-           "route_table", "ship_track_zone"]
+           "fly_weights_on_forecasts", "route_table", "ship_track_zone"]
 
 #: How each component is labelled in tables and figures ("approximate" where it is).
 LABELS = {"lanes": "shipping lanes (REAL SeaRoute geometry)",
@@ -50,12 +50,29 @@ def layer_shares(layers: xr.Dataset, region=None, *, threshold: float = 0.5) -> 
 
 
 def reachable_starts(sol: xr.Dataset, n: int, *, seed: int, ttr_min_h: float,
-                     ttr_max_h: float) -> tuple[np.ndarray, np.ndarray]:
-    """``n`` cell centres (seeded) whose plain TTR at the first time is in the range."""
+                     ttr_max_h: float, hazard: xr.Dataset | None = None,
+                     target=None) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` cell centres (seeded) whose plain TTR at the first time is in the range.
+
+    With ``hazard`` and ``target`` (lon, lat, ...): only the cells whose straight route
+    to the target meets the hazard (`hazards.route_meets_hazard`), so that a demo's
+    routes have a hazard to avoid.
+    """
     ttr = sol["ttr_h"].isel(time=0).values
-    j, i = np.nonzero(np.isfinite(ttr) & (ttr >= ttr_min_h) & (ttr <= ttr_max_h))
+    ok = np.isfinite(ttr) & (ttr >= ttr_min_h) & (ttr <= ttr_max_h)
+    rule = f"TTR in {ttr_min_h}..{ttr_max_h} h"
+    if hazard is not None:
+        if target is None:
+            raise ValueError("reachable_starts: a hazard filter needs the target (lon, lat)")
+        lon2, lat2 = np.meshgrid(sol.lon.values, sol.lat.values)
+        meets = np.zeros(ttr.shape, bool)
+        meets[ok] = hazards.route_meets_hazard(hazard, lon2[ok], lat2[ok], target[0],
+                                               target[1])["hazard"]
+        ok &= meets
+        rule += " whose straight route to the target meets the hazard"
+    j, i = np.nonzero(ok)
     if j.size == 0:
-        raise ValueError(f"reachable_starts: no cell with TTR in {ttr_min_h}..{ttr_max_h} h")
+        raise ValueError(f"reachable_starts: no cell with {rule}")
     pick = np.random.default_rng(seed).choice(j.size, size=min(n, j.size), replace=False)
     return sol.lon.values[i[pick]], sol.lat.values[j[pick]]
 
@@ -79,6 +96,35 @@ def fly_weights(currents: xr.Dataset, target, starts, weights, *, hazard, obstac
                        obstacles=obstacles, target=target, controller=SolutionController(sol),
                        save_every=save_every, progress=False)
         out[float(w)] = (sol, res)
+    return out
+
+
+def fly_weights_on_forecasts(source, truth: xr.Dataset, target, starts, weights, *, box,
+                             hazard, obstacles, u_max_mps: float, save_every: int = 6,
+                             dt_s: float = 600.0) -> dict:
+    """Fly the starts in ``truth`` replanning on ``source``'s daily forecasts, per weight.
+
+    As the benchmark does (`strandrisk.controllers.SolveCache`, `make_controller`):
+    weight 0 is MTR, ``w`` > 0 is ``Hazard-MTR-w<w>``, each planning on the forecast
+    issued last and switching to a new one at its issue time. Returns
+    ``{weight: (None, simulate result)}``, the layout of `fly_weights`.
+    """
+    from .controllers import SolveCache, distance_map, make_controller
+    from .simulation import simulate
+
+    t0, t1 = truth.time.values[0], truth.time.values[-1]
+    cache = SolveCache(source, tuple(box), tuple(target), obstacles, u_max_mps=u_max_mps,
+                       hazard=hazard)
+    dmap = distance_map(obstacles)
+    out = {}
+    for w in weights:
+        name = "MTR" if float(w) == 0.0 else f"Hazard-MTR-w{float(w):g}"
+        res = simulate(truth, np.asarray(starts[0]), np.asarray(starts[1]), t0,
+                       duration=t1 - t0, dt=np.timedelta64(int(dt_s), "s"),
+                       obstacles=obstacles, target=target,
+                       controller=make_controller(name, cache, dmap),
+                       save_every=save_every, progress=False)
+        out[float(w)] = (None, res)
     return out
 
 
