@@ -4,6 +4,7 @@ import json
 from pathlib import Path
 
 import nbformat
+import numpy as np
 import pytest
 import yaml
 
@@ -197,3 +198,32 @@ def test_a_busy_kernel_is_still_stopped_and_its_folder_removed(project):
         os.kill(int((project / "pid").read_text()), 0)
     seen = json.loads((project / "kernel.json").read_text())
     assert seen["transport"] == "ipc" and not Path(seen["connection_file"]).parent.exists()
+
+
+def test_cli_benchmark_records_hazard_exposure(tmp_path):
+    """`strandrisk benchmark --hazard-half-width-km` flies Hazard-MTR and records the
+    hours inside each layer; outside the paper's region it refuses in one line."""
+    from strandrisk import benchmark, cli
+    from strandrisk.missions import MissionSettings, missions_dataset
+    from strandrisk.scenario import from_preset
+
+    # one short mission next to the (approximate) garbage patch's centre, 142W 32N
+    row = {"mission": 0, "target_lon": -141.0, "target_lat": 31.5, "target_radius_deg": 0.1,
+           "t_start": np.datetime64("2022-03-01T00"), "t_final": np.datetime64("2022-03-02T12"),
+           "start_lon": -141.3, "start_lat": 31.5, "ttr_true_h": 20.0,
+           "target_obstacle_distance_deg": 2.0, "box_lon_min": -142.0, "box_lon_max": -140.0,
+           "box_lat_min": 30.5, "box_lat_max": 32.5, "draws": 1}
+    store = tmp_path / "store"
+    store.mkdir()
+    missions_dataset([row], MissionSettings(n_missions=1)).to_netcdf(store / "missions.nc")
+    rc = cli.main(["benchmark", "--preset", "smoke", "--results", str(store), "--scheduler",
+                   "serial", "--controllers", "MTR", "Hazard-MTR-w2",
+                   "--hazard-half-width-km", "10"])
+    assert rc == 0
+    df = benchmark.load_results(store).set_index("controller")
+    assert set(df.index) == {"MTR", "Hazard-MTR-w2"}
+    for col in ("lanes_h", "lanes_km", "patch_h", "patch_km"):
+        assert col in df and (df[col] >= 0).all()
+    assert (df["patch_h"] > 0).all()  # they sail inside the patch's half maximum
+    with pytest.raises(ValueError, match="paper's region only"):
+        from_preset("med2005").hazard_layers()

@@ -43,7 +43,7 @@ def _benchmark(args) -> int:
     try:
         df = from_preset(args.preset).run_benchmark(
             args.results, controllers=args.controllers, scheduler=args.scheduler,
-            workers=args.workers)
+            workers=args.workers, hazard_half_width_km=args.hazard_half_width_km)
         print(f"{len(df)} records in {args.results}")
         return 0
     except ValueError as err:  # bad input: one line, no traceback
@@ -84,6 +84,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "'serial' runs in this process")
     m.add_argument("--workers", type=int, default=None, help="LocalCluster workers")
     m.add_argument("--controllers", nargs="*", default=None, help="subset of controllers")
+    m.add_argument("--hazard-half-width-km", type=float, default=None,
+                   help="record hours/km in the shipping lanes (REAL, this half width) and the "
+                        "garbage patch (APPROXIMATE); lets Hazard-MTR-w<w> fly")
     m.set_defaults(func=_benchmark)
 
     e = sub.add_parser("env", help="print the environment record")

@@ -212,13 +212,35 @@ class Scenario:
         """Benchmark settings, optionally for a subset of controllers."""
         return BenchmarkSettings(controllers=tuple(controllers or self.controllers))
 
+    def hazard_layers(self, half_width_km: float = 10.0, resolution_deg: float = 1 / 12):
+        """Shipping lanes (REAL SeaRoute) and the garbage patch (APPROXIMATE) over the
+        study region, half a degree beyond it (the mission boxes' grids reach past it).
+
+        Raises
+        ------
+        ValueError
+            Outside the paper's region: the embedded lane extract covers only that.
+        """
+        from .hazard_study import region_layers
+
+        r = self.study_region
+        inside = (r.lon_min >= PAPER_REGION.lon_min and r.lon_max <= PAPER_REGION.lon_max
+                  and r.lat_min >= PAPER_REGION.lat_min and r.lat_max <= PAPER_REGION.lat_max)
+        if not inside:
+            raise ValueError(f"{self.name}: hazard layers exist for the paper's region only "
+                             f"(data/searoute_lanes_region.geojson); region is {tuple(r)}")
+        return region_layers(r.pad(0.5), resolution_deg, half_width_km=half_width_km)
+
     def run_benchmark(self, results, *, controllers=None, scheduler: str | None = None,
-                      workers: int | None = None):
+                      workers: int | None = None, hazard_half_width_km: float | None = None):
         """Missions and closed-loop runs of this scenario into the store ``results``.
 
         ``strandrisk benchmark`` and notebooks 04-05 do the same. Resumable: missions are
         drawn once (``results/missions.nc``), finished runs are skipped. ``scheduler``:
         "serial", a scheduler address, or None for a LocalCluster of ``workers``.
+        ``hazard_half_width_km``: with a lane half width, the hazard layers of the paper's
+        region (`hazard_layers`) ride along: every record gets its hours and km inside
+        each layer, and ``Hazard-MTR-w<w>`` controllers can fly.
         Returns `strandrisk.benchmark.load_results` of the store.
         """
         import os
@@ -231,6 +253,8 @@ class Scenario:
 
         results = Path(results)
         source, obstacles = self.source(), self.obstacles()
+        hazard = (None if hazard_half_width_km is None
+                  else self.hazard_layers(hazard_half_width_km))
         missions_path = results / "missions.nc"
         if missions_path.is_file():
             missions = xr.load_dataset(missions_path)
@@ -242,7 +266,8 @@ class Scenario:
             scheduler, workers or os.cpu_count() or 1)
         try:
             return run_benchmark(missions, source, obstacles, results, preset=self.name,
-                                 settings=self.benchmark_settings(controllers), client=client)
+                                 settings=self.benchmark_settings(controllers), client=client,
+                                 hazard=hazard)
         finally:
             if client is not None:
                 client.close()
