@@ -52,6 +52,6 @@ peers: .venv-parcels/.installed .venv-hj/.installed
 	.venv-$*/bin/python -m pip install --quiet --require-hashes --no-deps -r $<
 	touch $@
 
-BENCHES := bench_ocean bench_distance bench_drift bench_hj bench_benchmark
+BENCHES := bench_ocean bench_distance bench_drift bench_hj bench_hazard bench_benchmark
 bench: setup peers
 	for b in $(BENCHES); do echo "== $$b"; $(BIN)/python benchmarks/$$b.py || exit 1; done
