@@ -414,24 +414,13 @@ class SyntheticOcean:
 
     def forecast(self, issued, region=None) -> xr.Dataset:
         """The 5-day forecast issued at ``issued`` (00 UTC of a day), hourly: 121 steps."""
-        t_i = _as_time(issued, "forecast issue time")
-        issues = self.issue_times
-        n = int((t_i - issues[0]) // DAY)
-        if t_i != t_i.astype("datetime64[D]") or not 0 <= n < issues.size:
-            raise ValueError(f"{t_i} is not a forecast issue time: forecasts are issued "
-                             f"daily at 00 UTC from {issues[0]} to {issues[-1]}")
-        times = t_i + np.arange(self.settings.horizon_h + 1) * HOUR
-        si, sj = self._box(region)
-        u, v = self._evaluate(times, si, sj, forecast=n, tides=False, progress=False)
-        attrs = {"kind": "forecast", "forecast_issued": str(t_i.astype("datetime64[s]")),
-                 "tides": 0}
-        return self._dataset(u, v, times, si, sj, attrs)
+        return self.forecast_at(issued, np.arange(self.settings.horizon_h + 1), region)
 
     def forecast_at(self, issued, lead_h, region=None) -> xr.Dataset:
         """The forecast issued at ``issued`` at the given lead time(s) only (h, whole).
 
-        Exactly the matching steps of `forecast` (the forecast is analytic in time),
-        without generating the other steps: for diagnostics at one lead.
+        The forecast is analytic in time, so these are exactly the matching steps of
+        `forecast` (which asks for every lead), without generating the others.
         """
         t_i = _as_time(issued, "forecast issue time")
         issues = self.issue_times
