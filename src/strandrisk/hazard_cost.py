@@ -52,6 +52,7 @@ import jax.numpy as jnp
 import numpy as np
 import xarray as xr
 
+from . import schemes
 from .hazards import HAZARD, check_hazard, hazard_on_grid
 from .schema import TIME, to_seconds
 
@@ -94,16 +95,8 @@ def solver_hazard(hazard, lat, lon, t0, t1):
             np.asarray(to_seconds(t, np.datetime64(t0, "ns")), np.float32))
 
 
-def _time_weights(field_t, t):
-    nt = field_t.shape[0]
-    i = jnp.clip(jnp.searchsorted(field_t, t, side="right", method="compare_all") - 1,
-                 0, nt - 2)
-    w = jnp.clip((t - field_t[i]) / (field_t[i + 1] - field_t[i]), 0.0, 1.0)
-    return i, w
-
-
 def _field_at(f, f_t, t):
-    i, w = _time_weights(f_t, t)
+    i, w = schemes.time_weights(f_t, t)
     return (1.0 - w) * f[i] + w * f[i + 1]
 
 

@@ -219,16 +219,6 @@ class SolverSettings:
 
 
 # ------------------------------------------------------------------------ the kernel
-def _time_weights(field_t, t):
-    """Index ``i`` and weight ``w`` of linear interpolation at ``t`` (clamped to the window).
-
-    ``compare_all`` search: no while loop per stage (the default scan search is one).
-    """
-    nt = field_t.shape[0]
-    i = jnp.clip(jnp.searchsorted(field_t, t, side="right", method="compare_all") - 1,
-                 0, nt - 2)
-    w = jnp.clip((t - field_t[i]) / (field_t[i + 1] - field_t[i]), 0.0, 1.0)
-    return i, w
 
 
 def _godunov_slope(p_m, p_p, v_n, q_other, ueff):
@@ -441,7 +431,7 @@ def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_c
         return jnp.where(obstacle, j_cap, jnp.minimum(J, j_cap))
 
     def currents_at(t):
-        i, w = _time_weights(field_t, t)
+        i, w = schemes.time_weights(field_t, t)
         return (1.0 - w) * u[i] + w * u[i + 1], (1.0 - w) * v[i] + w * v[i + 1]
 
     phi, n_x, n_y = tgt_geom[0], tgt_geom[1], tgt_geom[2]

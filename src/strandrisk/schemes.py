@@ -214,3 +214,17 @@ def tvd_rk_step(rate: Callable, post: Callable, phi, tau, dtau, order: int, firs
         e3, m3 = euler(phi2, tau + 0.5 * dtau)
         return post(phi / 3.0 + 2.0 / 3.0 * e3, m1 | m2 | m3)
     raise ValueError(f"TVD Runge-Kutta order must be 1, 2 or 3, got {order}")
+
+
+def time_weights(field_t, t):
+    """Index ``i`` and weight ``w`` of linear interpolation in time at ``t`` (clamped).
+
+    Shared by the HJ kernel's currents and the hazard's running cost.
+
+    ``compare_all`` search: no while loop per stage (the default scan search is one).
+    """
+    nt = field_t.shape[0]
+    i = jnp.clip(jnp.searchsorted(field_t, t, side="right", method="compare_all") - 1,
+                 0, nt - 2)
+    w = jnp.clip((t - field_t[i]) / (field_t[i + 1] - field_t[i]), 0.0, 1.0)
+    return i, w
