@@ -159,13 +159,9 @@ def fly_mission(mission: dict, settings: BenchmarkSettings, source, obstacles: x
 
 def hazard_exposure(res: xr.Dataset, hazard: xr.Dataset) -> dict:
     """Hours and km inside each hazard layer of one vessel's run (until its end time)."""
-    from .hazards import exposure
+    from .hazards import run_exposure
 
-    r = res.isel(particle=0)
-    t = r["traj_time"].values
-    lon = np.where(t <= r["end_time"].values, r["traj_lon"].values, np.nan)
-    lat = np.where(t <= r["end_time"].values, r["traj_lat"].values, np.nan)
-    return {k: float(v[0]) for k, v in exposure(hazard, lon[None, :], lat[None, :], t).items()}
+    return {k: float(v[0]) for k, v in run_exposure(res.isel(particle=[0]), hazard).items()}
 
 
 def run_mission(mission: dict, settings: BenchmarkSettings, source,

@@ -133,10 +133,7 @@ def route_table(flown: dict, hazard: xr.Dataset) -> pd.DataFrame:
     rows = []
     for w, (_, res) in flown.items():
         t = res["traj_time"].values
-        end = res["end_time"].values[:, None]
-        lon = np.where(t[None, :] <= end, res["traj_lon"].values, np.nan)
-        lat = np.where(t[None, :] <= end, res["traj_lat"].values, np.nan)
-        ex = hazards.exposure(hazard, lon, lat, t)
+        ex = hazards.run_exposure(res, hazard)
         ok = res["outcome"].values == 1
         travel = (res["end_time"].values - t[0]) / np.timedelta64(1, "h")
         row = {"hazard_weight": w, "runs": int(ok.size), "success_pct": 100 * ok.mean(),

@@ -40,6 +40,7 @@ from .schema import LAT, LON, TIME
 
 __all__ = [
     "HAZARD",
+    "run_exposure",
     "LANES_FILE",
     "GarbagePatch",
     "load_lanes",
@@ -559,6 +560,16 @@ def exposure(hazard: xr.Dataset, lon, lat, time, *, threshold: float = 0.5) -> d
         out[f"{key}_h"] = (dt_h * inside).sum(axis=1)
         out[f"{key}_km"] = (step_km * inside).sum(axis=1)
     return out
+
+
+
+def run_exposure(res: xr.Dataset, hazard: xr.Dataset) -> dict:
+    """`exposure` of every particle of a `simulate` result, each up to its end time."""
+    t = res["traj_time"].values
+    end = res["end_time"].values[:, None]
+    lon = np.where(t[None, :] <= end, res["traj_lon"].values, np.nan)
+    lat = np.where(t[None, :] <= end, res["traj_lat"].values, np.nan)
+    return exposure(hazard, lon, lat, t)
 
 
 def route_meets_hazard(hazard: xr.Dataset, lon0, lat0, lon1, lat1, *, threshold: float = 0.5,

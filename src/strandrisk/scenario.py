@@ -224,9 +224,7 @@ class Scenario:
         from .hazard_study import region_layers
 
         r = self.study_region
-        inside = (r.lon_min >= PAPER_REGION.lon_min and r.lon_max <= PAPER_REGION.lon_max
-                  and r.lat_min >= PAPER_REGION.lat_min and r.lat_max <= PAPER_REGION.lat_max)
-        if not inside:
+        if not _inside(r, PAPER_REGION):
             raise ValueError(f"{self.name}: hazard layers exist for the paper's region only "
                              f"(data/searoute_lanes_region.geojson); region is {tuple(r)}")
         return region_layers(r.pad(0.5), resolution_deg, half_width_km=half_width_km)
