@@ -80,21 +80,16 @@ def test_global_0_360_grid_is_periodic_and_wrapped():
     np.testing.assert_allclose(v, expected, rtol=2e-3, atol=1e-6)
 
 
-def test_against_cmems_ugos_vgos_paper_region_2019():
-    snap = embedded.load_cmems_snapshot()  # real CMEMS NRT 2019-02-23, adt + ugos/vgos
-    ratio, n, n_ref = _rms_ratio(snap[["adt"]], snap["ugos"].values, snap["vgos"].values)
-    print(f"paper region 2019-02-23: RMS vector difference {ratio:.1%} of the RMS speed "
-          f"on {n} of CMEMS's {n_ref} velocity cells")
-    assert ratio < 0.15  # measured 10.0 %
-    assert n > 0.95 * n_ref
-
-
-def test_against_cmems_ugos_vgos_black_sea_2016():
-    ref = embedded.load_blacksea_reference()  # real CMEMS DT 2016-07-07
+@pytest.mark.parametrize("load, label", [
+    (embedded.load_cmems_snapshot, "paper region 2019-02-23"),  # real CMEMS NRT; measured 10.0 %
+    (embedded.load_blacksea_reference, "Black Sea 2016-07-07"),  # real CMEMS DT; measured 8.6 %
+])
+def test_against_cmems_ugos_vgos(load, label):
+    ref = load()  # adt + CMEMS's own ugos/vgos
     ratio, n, n_ref = _rms_ratio(ref[["adt"]], ref["ugos"].values, ref["vgos"].values)
-    print(f"Black Sea 2016-07-07: RMS vector difference {ratio:.1%} of the RMS speed "
+    print(f"{label}: RMS vector difference {ratio:.1%} of the RMS speed "
           f"on {n} of CMEMS's {n_ref} velocity cells")
-    assert ratio < 0.15  # measured 8.6 %
+    assert ratio < 0.15
     assert n > 0.95 * n_ref
 
 
