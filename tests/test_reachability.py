@@ -346,6 +346,48 @@ def test_closed_loop_default_plan_arrives_inside_the_true_disc():
     assert within_pred >= 0.6 * arrived, (within_pred, arrived)
 
 
+def test_map_prediction_misses_shrink_linearly_with_the_spacing():
+    # Where the map misses max(one step, 3 %) of the arrival time, it misses because
+    # TTR there rises by hours per cell (beside where the current leaves the disc: the
+    # slope is 1 / sigma, up to ~40 h per 1.39 km cell at sigma = 0.01 m/s), not by a
+    # bias: refining the grid (`SolverSettings.refine`) halves the misses each time,
+    # first order like the scheme at a kink. Fixed starts (the closed-loop test's: one
+    # 2.78 km cell outside the disc all round, and uniform in the box), flown on the
+    # true field with each plan; the arrival is compared with that plan's own map.
+    from strandrisk.simulation import simulate
+
+    target = (0.2113, 0.1071, 0.1)
+    currents = [(-0.06, 0.05), (0.0, -0.09), (0.12, 0.05)]  # 0.8, 0.9, 1.3x the thrust
+    ring = target[2] + RES
+    misses, flown = [], []
+    for refine in (1, 2, 4):
+        rng = np.random.default_rng(4)
+        miss = n = 0
+        for c in currents:
+            ds = uniform(c, RES)
+            sol = solve_mtr(ds, target, u_max_mps=U_MAX, settings=SolverSettings(refine=refine))
+            ang = np.r_[np.linspace(0, 2 * np.pi, 24, endpoint=False),
+                        np.arctan2(c[1], c[0]) + np.array([0.5, -0.5]) * np.pi]
+            lon0 = np.r_[target[0] + ring * np.cos(ang), rng.uniform(-0.9, 0.9, 400)]
+            lat0 = np.r_[target[1] + ring * np.sin(ang), rng.uniform(-0.9, 0.9, 400)]
+            pred = sol.ttr_h.isel(time=0).interp(lon=xr.DataArray(lon0),
+                                                 lat=xr.DataArray(lat0)).values
+            fly = np.isfinite(pred) & (pred > 0) & (closed_form_h(lon0, lat0, target, c) < 60.0)
+            t0 = ds.time.values[0]
+            out = simulate(ds, lon0[fly], lat0[fly], t0, duration=np.timedelta64(72, "h"),
+                           target=target, controller=SolutionController(sol), progress=False)
+            assert (out.outcome.values == 1).all(), (refine, c)
+            arrive_h = (out.end_time.values - t0) / np.timedelta64(1, "h")
+            miss += int((np.abs(arrive_h - pred[fly])
+                         > np.maximum(600 / 3600, 0.03 * pred[fly])).sum())
+            n += int(fly.sum())
+        misses.append(miss / n)
+        flown.append(n)
+    assert min(flown) >= 150, flown
+    order = np.log2(misses[0] / misses[-1]) / 2.0
+    assert order >= 0.8 and misses[-1] <= 0.15, (misses, order)
+
+
 def test_disturbance_shrinks_the_reachable_set_monotonically():
     ds = uniform((0.05, 0.0))
     target = (0.3, 0.0, 0.1)

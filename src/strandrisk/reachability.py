@@ -72,8 +72,13 @@ as safe, but the map is late. This is the continuum argument; the discrete map e
 flying: the closed-loop test flies the plan from starts one cell outside the disc all
 round (current tangent included) and uniform in the box, currents 0.3-1.6x the
 thrust: all 275 reachable starts arrive inside the disc within one step + 3 % of the
-closed-form time. (At a current equal to the thrust, or twice it, a few starts were
-seen to arrive hours late or be swept past: README, "Known limits".)
+closed-form time. The map's own time is within max(one step, 3 %) of the flown arrival
+for 172 of them at 2.78 km; the misses are starts beside the outflow edge, where TTR
+rises by up to 1 / sigma x h per cell (~40 h per 1.39 km cell at sigma = 0.01 m/s), so
+a bilinear read of any grid map misses there. They are halved by each doubling of
+``refine`` (flown: 49 %, 27 %, 11 % of the starts at 2.78, 1.39, 0.69 km; order 1.0,
+tests/test_reachability.py). (At a current equal to the thrust, or twice it, a few
+starts were seen to arrive hours late or be swept past: README, "Known limits".)
 
 Hamiltonian (robust HJI for a disturbance of bound ``d``, which maximises):
 
