@@ -55,6 +55,7 @@ import xarray as xr
 from . import schemes
 from .hazards import HAZARD, check_hazard, hazard_on_grid
 from .schema import TIME, to_seconds
+from .target_edge import frozen_value
 
 __all__ = ["check_weight", "solver_hazard", "running_cost_at", "with_running_cost",
            "raise_terminal", "raise_caps", "hazard_variables"]
@@ -146,8 +147,6 @@ def _hazard_hours_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, free, gx
     In the frozen target cells ``H = h x`` the signed-distance extension (s, <= 0, 0 for
     the staircase target), as the value's frozen cells carry ``(1 + w h)`` x it.
     """
-    from .reachability import _frozen_value  # (a cycle at import time, none at trace)
-
     t_end = save_t[-1]
     interval = save_t[1] - save_t[0]
     rate_max = jnp.max((jnp.abs(u) + ueff) * inv_dx + (jnp.abs(v) + ueff) * inv_dy)
@@ -187,7 +186,7 @@ def _hazard_hours_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, free, gx
             dH = upwind(H, ok, fx, 1, inv_dx) + upwind(H, ok, fy, 0, inv_dy)
             dA = upwind(A, ok, fx, 1, inv_dx) + upwind(A, ok, fy, 0, inv_dy)
             h_now = _field_at(h, h_t, t)
-            ext = _frozen_value(tgt_geom[0], tgt_geom[1], tgt_geom[2], vx, vy, ueff,
+            ext = frozen_value(tgt_geom[0], tgt_geom[1], tgt_geom[2], vx, vy, ueff,
                                 sigma_min, 0.0)
             H = jnp.where(target, h_now * ext, jnp.where(~ok, 0.0, H + dtau * (dH + h_now)))
             A = jnp.where(target, 1.0, jnp.where(ok, A + dtau * dA, 0.0))
