@@ -239,10 +239,13 @@ def test_forecast_at_is_the_forecast_at_that_lead(ocean):
 
 
 def test_calibration_error_is_mesoscale(ocean):
-    """Issue 12's bands at 71 h, at the notebook's size (16 forecasts, whole region, 100
-    boxes each): only the lead-71 step is generated, so it is cheap."""
-    issues = oc.forecast_issues(ocean, 16, seed=0)
+    """Issue 12's bands at 71 h over 52 forecasts (whole region, 100 boxes each): only
+    the lead-71 step is generated, so it is cheap. One forecast's correlation spreads
+    by ~0.3 over the year, so the pool must be large for the band to mean anything:
+    16 forecasts once passed an ocean whose correlation over all of 2022 was 0.83."""
+    issues = oc.forecast_issues(ocean, 52, seed=0)
     vals, curve = oc.error_structure(ocean, issues, n_boxes=100, progress=False)
+    assert vals["vector_correlation_se"] < 0.05, vals["vector_correlation_se"]
     band = oc.TARGETS
     for key in ("box_vector_correlation_71h", "error_length_over_truth",
                 "error_share_above_4deg_minus_truth"):

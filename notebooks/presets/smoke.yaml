@@ -24,7 +24,8 @@ hj_horizon_h: 72.0          # demo horizon [h]
 hj_seed: 0                  # seed of the demo's starts
 # 00_ocean
 ocean_region: [-125.0, -117.0, 28.0, 36.0]   # box of the calibration [lon_min, lon_max, lat_min, lat_max] deg
-ocean_n_forecasts: 1          # forecasts pooled for RMSE and vector correlation
+ocean_n_forecasts: 1          # whole forecasts pooled for the skill by lead (RMSE)
+ocean_n_forecasts_71h: 2   # forecasts at 71 h pooled for the correlations and scales
 ocean_n_shelf_forecasts: 1    # forecasts for the shelf tidal share
 ocean_max_speed_days: 5       # days searched for the maximum speed
 ocean_max_speed_step_h: 24.0     # sampling step of that search [h]

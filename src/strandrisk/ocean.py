@@ -147,8 +147,10 @@ class OceanSettings:
     #: correlation held (issue 12: a larger analysis error, a slower growth; was 15 km)
     fc_eddy_pos_err_km: float = 30.0
     #: its growth per day of lead. Tuned (with the mesoscale mean's) -> vector
-    #: correlation at 71 h 0.63, pooled and in 6 deg boxes (issue 12; was 24 km/d)
-    fc_eddy_pos_err_km_per_d: float = 11.0
+    #: correlation at 71 h 0.63, pooled and in 6 deg boxes, over 360 forecasts of 2022:
+    #: 0.676 and 0.599 (issue 12; was 24 km/d, then 11 km/d, tuned on 16 forecasts
+    #: that gave 0.66 where all of 2022 gives 0.83)
+    fc_eddy_pos_err_km_per_d: float = 17.0
     fc_eddy_amp_err: float = 0.1  #: log-amplitude error at lead 0
     fc_eddy_amp_err_per_d: float = 0.1  #: its growth per day of lead
     fc_eddy_p_missed: float = 0.1  #: eddies the forecast misses
@@ -160,8 +162,8 @@ class OceanSettings:
     #: position error of the snapshot's mesoscale at lead 0. Tuned as the eddies'
     fc_meso_pos_err_km: float = 30.0
     #: its growth per day of lead. Tuned -> vector correlation at 71 h 0.63, pooled and
-    #: in 6 deg boxes (as the eddies')
-    fc_meso_pos_err_km_per_d: float = 11.0
+    #: in 6 deg boxes (as the eddies', with them)
+    fc_meso_pos_err_km_per_d: float = 17.0
     fc_meso_amp_err: float = 0.1  #: log-amplitude error at lead 0
     fc_meso_amp_err_per_d: float = 0.1  #: its growth per day of lead
 

@@ -110,37 +110,44 @@ def calibration_table(measured: dict) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def measure(ocean, *, n_forecasts: int = 16, region=None, max_speed_start="2022-01-01",
-            max_speed_end="2023-01-01", max_speed_step_h: float = 1.0,
-            shelf_region=(-115.0, -109.0, 23.0, 31.5), n_shelf_forecasts: int = 4,
-            seed: int = 0, n_boxes: int = 100,
+def measure(ocean, *, n_forecasts: int = 16, n_forecasts_71h: int = 120, region=None,
+            max_speed_start="2022-01-01", max_speed_end="2023-01-01",
+            max_speed_step_h: float = 1.0, shelf_region=(-115.0, -109.0, 23.0, 31.5),
+            n_shelf_forecasts: int = 4, seed: int = 0, n_boxes: int = 100,
             progress: bool = True) -> tuple[dict, "xr.Dataset", "xr.Dataset"]:  # noqa: F821
     """Measure every calibration quantity.
 
+    The RMSE over leads pools ``n_forecasts`` whole (hourly) forecasts. Everything at
+    71 h (the pooled and boxed vector correlations, the error's scales) pools
+    ``n_forecasts_71h`` forecasts at that lead alone, which costs a 120th of a whole
+    forecast each: one forecast's correlation at 71 h ranges from ~0.3 to ~1.4 over
+    2022, so 16 forecasts pin the pooled value only to about +-0.1 (the band is 0.15
+    wide); 120 pin it to about +-0.02 (the spread is returned).
+
     Returns (values, skill-by-lead Dataset, variance-by-scale Dataset of
-    `error_structure` at 71 h over the same forecasts).
+    `error_structure` at 71 h).
     """
     region = as_region(region) if region is not None else PAPER_REGION
     issues = forecast_issues(ocean, n_forecasts, seed=seed)
     skill = fe.pooled_skill(ocean, issues, region, progress=progress)
-    lead = skill["lead_h"].values
-    vc71 = float(skill["vector_correlation"].values[np.argmin(np.abs(lead - 71))])
     ms = max_speed(ocean, max_speed_start, max_speed_end, region,
                    step=np.timedelta64(int(round(max_speed_step_h * 3600)), "s"),
                    progress=progress)
-    structure, curve = error_structure(ocean, issues, lead_h=71, region=region,
-                                       n_boxes=n_boxes, seed=seed, progress=progress)
+    structure, curve = error_structure(ocean, forecast_issues(ocean, n_forecasts_71h, seed=seed),
+                                       lead_h=71, region=region, n_boxes=n_boxes, seed=seed,
+                                       progress=progress)
     tid = shelf_tidal_share(ocean, forecast_issues(ocean, n_shelf_forecasts, seed=seed + 1),
                             shelf_region)
     values = {
         "forecast_rmse_mean_over_leads": float(skill["rmse_mps"].mean()),
-        "vector_correlation_71h": vc71,
+        "vector_correlation_71h": structure["vector_correlation_at_lead"],
         "max_speed": ms["max_speed"],
         "tidal_share_shelf_truth": tid["truth"],
         "tidal_share_shelf_forecast": tid["forecast"],
         "max_speed_time": str(ms["time"])[:16], "max_speed_lon": ms["lon"],
         "max_speed_lat": ms["lat"], "speed_p99": ms["p99"],
-        "n_forecasts": int(n_forecasts), "n_shelf_cells": tid["n_cells"],
+        "n_forecasts": int(n_forecasts), "n_forecasts_71h": int(n_forecasts_71h),
+        "n_shelf_cells": tid["n_cells"],
         **{k: v for k, v in structure.items() if k != "vector_correlation_at_lead"},
     }
     return values, skill, curve
@@ -161,6 +168,10 @@ def error_structure(ocean, issues, *, lead_h: int = 71, region=None, box_deg: fl
     share kept by box filters of ``widths_deg`` of the truth and of forecast - truth
     (u and v, all forecasts pooled).
 
+    Also the spread of one forecast's own vector correlation over the issue dates
+    (``vector_correlation_sd_per_forecast``) and the standard error it puts on their
+    mean (``vector_correlation_se``): how far the pooled value can be trusted.
+
     Returns (values, a Dataset ``share_kept`` (field, width_deg) for the figure).
     """
     import xarray as xr
@@ -170,7 +181,7 @@ def error_structure(ocean, issues, *, lead_h: int = 71, region=None, box_deg: fl
     sr = as_region(scale_region)
     if not (region.contains(sr.lon_min, sr.lat_min) and region.contains(sr.lon_max, sr.lat_max)):
         sr = region  # a small calibration region (e.g. the smoke preset's): use it whole
-    box_corr, fields = [], {"truth": [], "error": []}
+    box_corr, each, fields = [], [], {"truth": [], "error": []}
     moments = None
     for t in tqdm(list(issues), desc="error structure", disable=not progress, leave=False):
         fc = ocean.forecast_at(t, lead_h, region)
@@ -178,6 +189,7 @@ def error_structure(ocean, issues, *, lead_h: int = 71, region=None, box_deg: fl
         tr = ocean.hindcast(when, when, region)
         mo = fe.lead_moments(fc, tr)
         moments = mo if moments is None else moments + mo
+        each.append(float(fe.skill_from_moments(mo)["vector_correlation"].values[0]))
         ocean_cells = ~fc["land"].values
         box_corr.append(fe.box_vector_correlations(
             fc.u.values[0], fc.v.values[0], tr.u.values[0], tr.v.values[0], fc.lon.values,
@@ -198,6 +210,12 @@ def error_structure(ocean, issues, *, lead_h: int = 71, region=None, box_deg: fl
     pooled = float(fe.skill_from_moments(moments)["vector_correlation"].values[0])
     values = {
         "vector_correlation_at_lead": pooled,
+        # one forecast's own correlation: its spread over the issue dates, and the
+        # standard error that spread puts on a mean over this many forecasts
+        "vector_correlation_sd_per_forecast": float(np.std(each, ddof=1)) if len(each) > 1
+        else float("nan"),
+        "vector_correlation_se": float(np.std(each, ddof=1) / np.sqrt(len(each)))
+        if len(each) > 1 else float("nan"),
         "box_vector_correlation_71h": float(np.nanmean(box_corr)),
         "box_vector_correlation_median": float(np.nanmedian(box_corr)),
         "n_boxes_used": int(np.isfinite(box_corr).sum()),
