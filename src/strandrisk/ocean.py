@@ -71,10 +71,11 @@ class OceanSettings:
     "C11": global eddy census from altimetry), read for the North-East Pacific
     (15-40N, east of 160W). Tuned with seed 0 (notebook 00, `strandrisk.ocean_calibration`):
     forecast RMSE (mean over leads) 0.18 m/s and vector correlation 0.63 at 71 h
-    (whole region, 16 forecasts of 2022: 0.174 and 0.659), the same correlation inside
-    6 x 6 deg mission boxes (0.597), an error decorrelation length at most 1.5x the
-    truth's (70 vs 247 km) and an error variance share above 4 deg at most the truth's
-    (0.19 vs 0.43; issue 12), maximum speed in 2022 1.4 m/s (3-hourly: 1.41 m/s);
+    (whole region; paper preset: 0.174 over 52 whole forecasts of 2022, 0.676 +- 0.015
+    over 360 at 71 h), the same correlation inside 6 x 6 deg mission boxes (0.599), an
+    error decorrelation length at most 1.5x the truth's (73 vs 191 km) and an error
+    variance share above 4 deg at most the truth's (0.20 vs 0.42; issue 12), maximum
+    speed in 2022 1.4 m/s (hourly: 1.42 m/s);
     the free-floater stranding rate 1.67 % in 10 days is measured, not tuned
     (notebook 01).
     """
