@@ -43,7 +43,11 @@ def test_offset_and_scaled_field():
     u, v = _pair(RNG)
     c = (0.3, -0.4)  # |c| = 0.5
     assert fe.rmse(u + c[0], v + c[1], u, v) == pytest.approx(0.5, rel=1e-9)
-    assert fe.vector_correlation(u + c[0], 3 * v + c[1], u, v) < 2.0  # anisotropic scaling
+    # Crosby's rho_v^2 = tr(S11^-1 S12 S22^-1 S21) is invariant under any nonsingular
+    # linear map of one vector, an anisotropic scaling included: exactly 2, not below it
+    # (asserting "< 2" passed or failed on the last bit, by CPU: 2 + 4e-15 on one).
+    assert fe.vector_correlation(u + c[0], 3 * v + c[1], u, v) == pytest.approx(2.0, rel=1e-9)
+    assert fe.vector_correlation(u + 0.5 * v, 3 * v - u, u, v) == pytest.approx(2.0, rel=1e-9)
     assert fe.vector_correlation(2.5 * u + c[0], 2.5 * v + c[1], u, v) == pytest.approx(2.0)
 
 
