@@ -232,8 +232,10 @@ def test_mesoscale_part_drifts_west_and_nothing_stays_frozen(ocean):
 def test_forecast_at_is_the_forecast_at_that_lead(ocean):
     full = ocean.forecast(T0, BOX)
     at = ocean.forecast_at(T0, [0, 71, 120], BOX)
-    np.testing.assert_array_equal(at.u.values, full.u.values[[0, 71, 120]])
-    np.testing.assert_array_equal(at.v.values, full.v.values[[0, 71, 120]])
+    # The same evaluation path; float32 math over arrays of other lengths may differ in
+    # the last bit by CPU (SIMD body vs tail): 2.4e-7 m/s on one machine, 0 on another.
+    np.testing.assert_allclose(at.u.values, full.u.values[[0, 71, 120]], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(at.v.values, full.v.values[[0, 71, 120]], rtol=0, atol=1e-6)
     with pytest.raises(ValueError, match="whole hours in 0..120"):
         ocean.forecast_at(T0, 121, BOX)
 

@@ -422,8 +422,9 @@ class SyntheticOcean:
     def forecast_at(self, issued, lead_h, region=None) -> xr.Dataset:
         """The forecast issued at ``issued`` at the given lead time(s) only (h, whole).
 
-        The forecast is analytic in time, so these are exactly the matching steps of
-        `forecast` (which asks for every lead), without generating the others.
+        The forecast is analytic in time, so these are the matching steps of `forecast`
+        (which asks for every lead), without generating the others: the same formulas,
+        equal to float32 rounding (some CPUs differ in the last bit, ~2e-7 m/s).
         """
         t_i = _as_time(issued, "forecast issue time")
         issues = self.issue_times
