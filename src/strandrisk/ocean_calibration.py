@@ -208,14 +208,13 @@ def error_structure(ocean, issues, *, lead_h: int = 71, region=None, box_deg: fl
               for k, v in fields.items()}
     box_corr = np.concatenate(box_corr)
     pooled = float(fe.skill_from_moments(moments)["vector_correlation"].values[0])
+    sd_each = float(np.std(each, ddof=1)) if len(each) > 1 else float("nan")
     values = {
         "vector_correlation_at_lead": pooled,
         # one forecast's own correlation: its spread over the issue dates, and the
         # standard error that spread puts on a mean over this many forecasts
-        "vector_correlation_sd_per_forecast": float(np.std(each, ddof=1)) if len(each) > 1
-        else float("nan"),
-        "vector_correlation_se": float(np.std(each, ddof=1) / np.sqrt(len(each)))
-        if len(each) > 1 else float("nan"),
+        "vector_correlation_sd_per_forecast": sd_each,
+        "vector_correlation_se": sd_each / np.sqrt(len(each)),
         "box_vector_correlation_71h": float(np.nanmean(box_corr)),
         "box_vector_correlation_median": float(np.nanmedian(box_corr)),
         "n_boxes_used": int(np.isfinite(box_corr).sum()),

@@ -18,6 +18,14 @@ import numpy as np
 from .grid import M_PER_DEG
 
 
+def tapered_slope(sigma, sigma_min, xp):
+    """``dJ/dn`` at the edge: ``1 / sigma``, tapered to ``sigma / sigma_min^2`` below
+    ``sigma_min`` and to 0 where ``sigma <= 0`` (`frozen_value`); ``xp`` is numpy (the
+    terminal, float64) or jax.numpy (the kernel).
+    """
+    return xp.maximum(sigma, 0.0) / xp.square(xp.maximum(sigma, sigma_min))
+
+
 def edge_geometry(lon2, lat2, target, h_m):
     """Signed distance (m) and outward unit normal of the disc edge at the frozen cells.
 
@@ -70,8 +78,7 @@ def steepened_terminal(g0, geom, frozen, u, v, field_s, t_end_s, ueff, sigma_min
     w = float(np.clip((t_end_s - field_s[i]) / (field_s[i + 1] - field_s[i]), 0.0, 1.0))
     vx = (1.0 - w) * u[i].astype(np.float64) + w * u[i + 1]
     vy = (1.0 - w) * v[i].astype(np.float64) + w * v[i + 1]
-    sigma = ueff - (vx * geom[1] + vy * geom[2])
-    slope = np.maximum(sigma, 0.0) / np.square(np.maximum(sigma, sigma_min))
+    slope = tapered_slope(ueff - (vx * geom[1] + vy * geom[2]), sigma_min, np)
     band = 3.0 * h_m
     phi = np.maximum(geom[0], 0.0)
     steep = np.minimum(phi, np.maximum(2.0 * band - phi, 0.0)) * slope + 1.0
@@ -96,6 +103,4 @@ def frozen_value(phi, n_x, n_y, vx, vy, ueff, sigma_min, tau):
     through the scheme's dissipation into the cells outside, reaching them from where
     they cannot reach (optimistic); tapered, it errs late there, never early.
     """
-    sigma = ueff - (vx * n_x + vy * n_y)
-    slope = jnp.maximum(sigma, 0.0) / jnp.square(jnp.maximum(sigma, sigma_min))
-    return phi * slope - tau
+    return phi * tapered_slope(ueff - (vx * n_x + vy * n_y), sigma_min, jnp) - tau
