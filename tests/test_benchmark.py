@@ -216,12 +216,25 @@ def test_mission_settings_round_trip_through_attrs(small_world):
 
 
 def test_missions_and_records_equal_on_a_local_dask_cluster(small_world, tmp_path):
+    import os
+
+    import dask
+
     from strandrisk.cluster import local_client
 
     source, obstacles, missions = small_world
     one = bm.BenchmarkSettings(controllers=("MTR", "Floating"), forecast_hours=48.0)
     client = local_client(1)
     try:
+        # Dask's own default trims glibc's heap at 64 KiB in each worker, which flew the
+        # benchmark 2.8x slower than in process; our workers keep glibc's default (and
+        # the rest of Dask's worker environment, such as one OpenMP thread).
+        assert dask.config.get("distributed.nanny.pre-spawn-environ")[
+            "MALLOC_TRIM_THRESHOLD_"] == 65536
+        (env,) = client.run(lambda: {k: os.environ.get(k) for k in
+                                     ("MALLOC_TRIM_THRESHOLD_", "OMP_NUM_THREADS")}).values()
+        assert env == {"MALLOC_TRIM_THRESHOLD_": os.environ.get("MALLOC_TRIM_THRESHOLD_"),
+                       "OMP_NUM_THREADS": "1"}
         on_dask = generate_missions(SETTINGS, source, obstacles, client=client,
                                     progress=False)
         df_dask = bm.run_benchmark(missions, source, obstacles, tmp_path / "d", settings=one,
