@@ -15,30 +15,19 @@ def local_client(n_workers: int | None = None):
     from dask.distributed import Client, LocalCluster
 
     n = n_workers or max(1, (os.cpu_count() or 1))
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environ()}):
-        # The nanny reads its environment here, once; restarts of a worker reuse it.
+    # Dask sets MALLOC_TRIM_THRESHOLD_=65536 in every worker so that freed memory goes
+    # back to the OS at once. The HJ solves and the simulator allocate and free many
+    # short-lived XLA and numpy buffers of a few MB, and with that threshold each one is
+    # handed back and page-faulted in again: the same benchmark missions flew 2.8x slower
+    # in a one-worker LocalCluster than in this process (6.7 s against 2.4 s a mission,
+    # benchmarks/bench_benchmark.py), a quarter of it in the kernel. None unsets it (Dask's
+    # documented override), so glibc keeps its own adaptive threshold, as in any Python
+    # process; a value the user exported still reaches the workers, which inherit this
+    # process's environment. The nanny reads it here, once; a worker's restart reuses it.
+    with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}):
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                host="127.0.0.1", dashboard_address="127.0.0.1:0")
     return Client(cluster)
-
-
-def worker_environ() -> dict:
-    """Dask's environment for new worker processes, less its glibc trim threshold.
-
-    Dask sets ``MALLOC_TRIM_THRESHOLD_=65536`` in every worker so that freed memory goes
-    back to the OS at once. The HJ solves and the simulator allocate and free many
-    short-lived XLA and numpy buffers of a few MB, and with that threshold each one is
-    handed back and page-faulted in again: the same benchmark missions flew 2.8x slower
-    in a one-worker LocalCluster than in this process (6.7 s against 2.4 s a mission,
-    ``benchmarks/bench_benchmark.py``), with a quarter of the time in the kernel. Without
-    it, glibc keeps its own adaptive threshold, as in any Python process; a value the
-    user exported stays in force, since workers inherit this process's environment.
-    """
-    import dask
-
-    environ = dict(dask.config.get("distributed.nanny.pre-spawn-environ", default={}) or {})
-    environ.pop("MALLOC_TRIM_THRESHOLD_", None)
-    return environ
 
 
 def dask_client(scheduler: str | None = None, n_workers: int = 0):
