@@ -8,7 +8,9 @@ Run on demand (not a unit test):
 2. flies them in this process, printing solve / simulate / overhead seconds per
    mission (the first mission, which compiles, is reported apart);
 3. flies them again on a Dask LocalCluster of 1 and of 2 workers (127.0.0.1), and
-   prints the wall times and the parallel efficiency t1 / (2 t2);
+   prints the wall times and the parallel efficiency t1 / (2 t2); then on Dask's stock
+   one-worker LocalCluster (its 64 KiB glibc trim threshold), the peer of
+   `strandrisk.cluster.local_client`;
 4. projects the paper preset (1146 missions x 6 controllers) on this machine.
 Goal (issue): the paper preset in under 2 hours here.
 """
@@ -20,6 +22,7 @@ import tempfile
 import time
 
 import numpy as np
+from dask.distributed import Client, LocalCluster
 
 from strandrisk import benchmark as bm
 from strandrisk import missions as ms
@@ -63,11 +66,9 @@ def main(argv=None):
           f"{np.median(warm[:, 1]):6.2f}           {np.median(warm[:, 2]):6.2f}     "
           f"{np.median(warm[:, 3]):6.2f}")
 
-    walls = {}
-    for n_workers in (1, 2):
-        client = local_client(n_workers)
+    def timed(client, n_workers):
+        """Warm every worker (compile) on one mission each, then time all of them."""
         try:
-            # Warm every worker (compile) on one mission, then time all of them.
             client.run(lambda: None)
             with tempfile.TemporaryDirectory() as d:
                 bm.run_benchmark(missions.isel(mission=slice(0, n_workers)), source, obstacles,
@@ -75,11 +76,20 @@ def main(argv=None):
                 t = time.perf_counter()
                 bm.run_benchmark(missions, source, obstacles, f"{d}/s", settings=settings,
                                  client=client, progress=False)
-                walls[n_workers] = time.perf_counter() - t
+                return time.perf_counter() - t
         finally:
             client.close()
+
+    walls = {n: timed(local_client(n), n) for n in (1, 2)}
+    for n_workers in (1, 2):
         print(f"Dask LocalCluster, {n_workers} worker(s): {walls[n_workers]:.1f} s for "
               f"{len(rows)} missions ({walls[n_workers] / len(rows):.2f} s per mission)")
+    # The peer: a LocalCluster as Dask makes it, whose workers trim glibc's heap at 64 KiB.
+    stock = timed(Client(LocalCluster(n_workers=1, threads_per_worker=1, host="127.0.0.1",
+                                      dashboard_address="127.0.0.1:0")), 1)
+    print(f"Dask's stock LocalCluster (MALLOC_TRIM_THRESHOLD_=65536), 1 worker: {stock:.1f} s "
+          f"({stock / len(rows):.2f} s per mission): local_client is {stock / walls[1]:.2f}x "
+          f"faster")
     eff = walls[1] / (2 * walls[2])
     print(f"parallel efficiency 1 -> 2 workers: {eff:.2f} (1.00 = linear)")
     per_mission_2 = walls[2] / len(rows)
