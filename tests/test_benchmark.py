@@ -220,7 +220,7 @@ def test_missions_and_records_equal_on_a_local_dask_cluster(small_world, tmp_pat
 
     import dask
 
-    from strandrisk.cluster import local_client
+    from strandrisk.cluster import local_client, trimming_workers
 
     source, obstacles, missions = small_world
     one = bm.BenchmarkSettings(controllers=("MTR", "Floating"), forecast_hours=48.0)
@@ -235,6 +235,7 @@ def test_missions_and_records_equal_on_a_local_dask_cluster(small_world, tmp_pat
                                      ("MALLOC_TRIM_THRESHOLD_", "OMP_NUM_THREADS")}).values()
         assert env == {"MALLOC_TRIM_THRESHOLD_": os.environ.get("MALLOC_TRIM_THRESHOLD_"),
                        "OMP_NUM_THREADS": "1"}
+        assert trimming_workers(client) == []
         on_dask = generate_missions(SETTINGS, source, obstacles, client=client,
                                     progress=False)
         df_dask = bm.run_benchmark(missions, source, obstacles, tmp_path / "d", settings=one,
@@ -245,6 +246,21 @@ def test_missions_and_records_equal_on_a_local_dask_cluster(small_world, tmp_pat
     df = bm.run_benchmark(missions, source, obstacles, tmp_path / "s", settings=one,
                           progress=False)
     assert df_dask[DETERMINISTIC].equals(df[DETERMINISTIC])
+
+
+def test_a_cluster_whose_workers_trim_the_heap_is_named_in_a_warning():
+    # A user's scheduler with Dask's stock workers: connecting says which are slow, why
+    # and where the README says how to unset it.
+    from dask.distributed import LocalCluster
+
+    from strandrisk.cluster import dask_client
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, host="127.0.0.1",
+                      dashboard_address="127.0.0.1:0") as stock:
+        with pytest.warns(RuntimeWarning, match=r"1 worker\(s\) of tcp://127\.0\.0\.1:\d+ "
+                                                r"trim glibc's heap .*README"):
+            client = dask_client(stock.scheduler_address)
+        client.close()
 
 
 def test_mission_period_is_cut_to_the_source_coverage(small_world):

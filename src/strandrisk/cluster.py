@@ -33,10 +33,35 @@ def local_client(n_workers: int | None = None):
 def dask_client(scheduler: str | None = None, n_workers: int = 0):
     """A Dask client for ``scheduler``, or a LocalCluster of ``n_workers``; None for 0."""
     if scheduler:
+        import warnings
+
         from dask.distributed import Client
 
-        return Client(scheduler)
+        client = Client(scheduler)
+        slow = trimming_workers(client)
+        if slow:
+            warnings.warn(f"{len(slow)} worker(s) of {scheduler} trim glibc's heap "
+                          f"(MALLOC_TRIM_THRESHOLD_ below 1 MiB, Dask's default 65536): HJ "
+                          "solves run about 2x slower there; unset it in the workers' Dask "
+                          "config (README: 'The benchmark from a shell, on a cluster')",
+                          RuntimeWarning, stacklevel=2)
+        return client
     return local_client(n_workers) if n_workers else None
+
+
+def trimming_workers(client) -> list[str]:
+    """Addresses of the workers whose glibc trims its heap below 1 MiB (see `local_client`).
+
+    Workers that join after this call are not seen.
+    """
+    def small(value) -> bool:
+        try:
+            return value is not None and int(value) < 1 << 20
+        except ValueError:  # not a number: glibc ignores it
+            return False
+
+    env = client.run(lambda: os.environ.get("MALLOC_TRIM_THRESHOLD_"))
+    return sorted(w for w, v in env.items() if small(v))
 
 
 def map_unordered(fn, items, shared: tuple = (), *, client=None):
