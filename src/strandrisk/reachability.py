@@ -270,7 +270,41 @@ def _wall_masks(unsafe, k, margin):
             schemes.near_blocked(grow_x, 0, 1 + margin))
 
 
-def _slopes(P, vx, vy, masks, inv_dx, inv_dy, ueff, scheme):
+def _free_side_slope(s_m, s_p, unsafe_m, unsafe_p):
+    """The slope of one axis as the other axis's Godunov slope sees it: free sides only.
+
+    A one-sided slope toward an unsafe neighbour holds the obstacle cap (``(j_cap - J) /
+    h``, ~1e3-1e6 x any real slope). Fed to `_godunov_slope` as the tangential slope of
+    the other axis, it moves that axis's maximiser ``p*`` to the cap's end too, and the
+    pair of cap slopes gives ``H = P v_x + Q v_y - ueff |(P, Q)|``, hugely negative
+    wherever the current into the corner is weaker than the thrust: the cell drops far
+    below every neighbour (the scheme loses monotonicity: raising the cap lowers J) and
+    the drop spreads as a phantom target (issue 20: J to -1e19 h among one-cell shoals).
+    The vessel never heads into an unsafe cell by choice, so only the free sides' slopes
+    describe the headings it can take: their average, the one free side, or 0 in a
+    one-cell channel (then the other axis sees the thrust left over after cancelling the
+    cross-current, ``sqrt(ueff^2 - v^2)``).
+    """
+    return jnp.where(unsafe_m, jnp.where(unsafe_p, 0.0, s_p),
+                     jnp.where(unsafe_p, s_m, 0.5 * (s_m + s_p)))
+
+
+def _neighbours_unsafe(P, shape, j_high):
+    """West, east, south and north neighbours above ``j_high`` (obstacles included).
+
+    ``P`` is the padded field of `_slopes`, ``shape`` its interior's: ghost cells are
+    linear extrapolations, so beyond an obstacle on the box edge they read unsafe too.
+    """
+    ny, nx = shape
+    k0, k1 = (P.shape[0] - ny) // 2, (P.shape[1] - nx) // 2
+
+    def at(dy, dx):
+        return jax.lax.slice(P, (k0 + dy, k1 + dx), (k0 + dy + ny, k1 + dx + nx)) > j_high
+
+    return at(0, -1), at(0, 1), at(-1, 0), at(1, 0)
+
+
+def _slopes(P, vx, vy, masks, inv_dx, inv_dy, ueff, scheme, j_high=None):
     """One-sided slopes (s/m) of the padded field ``P``; Godunov next to unsafe cells.
 
     ``P`` is `schemes.pad_linear_2d` of J (or a window of it, ghost ring included) with
@@ -293,10 +327,11 @@ def _slopes(P, vx, vy, masks, inv_dx, inv_dy, ueff, scheme):
     px_p = jnp.where(near_x, fxp, hxp) * inv_dx
     qy_m = jnp.where(near_y, fym, hym) * inv_dy
     qy_p = jnp.where(near_y, fyp, hyp) * inv_dy
-    gx = _godunov_slope(px_m, px_p, vx, 0.5 * (qy_m + qy_p), ueff)
+    w_un, e_un, s_un, n_un = _neighbours_unsafe(P, px_m.shape, j_high)
+    gx = _godunov_slope(px_m, px_p, vx, _free_side_slope(qy_m, qy_p, s_un, n_un), ueff)
     px_m = jnp.where(on_x, gx, px_m)
     px_p = jnp.where(on_x, gx, px_p)
-    gy = _godunov_slope(qy_m, qy_p, vy, 0.5 * (px_m + px_p), ueff)
+    gy = _godunov_slope(qy_m, qy_p, vy, _free_side_slope(px_m, px_p, w_un, e_un), ueff)
     qy_m = jnp.where(on_y, gy, qy_m)
     qy_p = jnp.where(on_y, gy, qy_p)
     return px_m, px_p, qy_m, qy_p
@@ -309,8 +344,10 @@ def _padded(J, k):
     place of a one-axis pad per axis whose x-axis ``concatenate`` was fused into the
     stage loop (interleaved A/B, min of 15: zermelo kernel 0.87-0.91x, bit-identical
     results). The barrier keeps that layout (without it: 1.02-1.04x, within noise).
+    No ghost lies below its edge cell (``floor``: `schemes._pad_linear`), else a value
+    that rises inside an outflow edge runs away below every target value.
     """
-    return jax.lax.optimization_barrier(schemes.pad_linear_2d(J, k))
+    return jax.lax.optimization_barrier(schemes.pad_linear_2d(J, k, floor=True))
 
 
 def _window_shape(shape):
@@ -439,7 +476,8 @@ def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_c
 
     def rate(P, vx, vy, masks, tgt, obs, inv_dx_, lc=None):
         """dJ/dtau from the padded J ``P``; ``obs`` None: no obstacle cell in there."""
-        px_m, px_p, qy_m, qy_p = _slopes(P, vx, vy, masks, inv_dx_, inv_dy, ueff, scheme)
+        px_m, px_p, qy_m, qy_p = _slopes(P, vx, vy, masks, inv_dx_, inv_dy, ueff, scheme,
+                                         j_high)
         p = 0.5 * (px_m + px_p)
         q = 0.5 * (qy_m + qy_p)
         ham = p * vx + q * vy - ueff * jnp.sqrt(p * p + q * q)
@@ -451,7 +489,8 @@ def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_c
 
     def policy_slopes(P, vx, vy, masks, off, inv_dx_):
         """The saved policy slopes: first order (Godunov next to unsafe cells)."""
-        px_m, px_p, qy_m, qy_p = _slopes(P, vx, vy, masks, inv_dx_, inv_dy, ueff, "first")
+        px_m, px_p, qy_m, qy_p = _slopes(P, vx, vy, masks, inv_dx_, inv_dy, ueff, "first",
+                                         j_high)
         return (jnp.where(off, 0.0, _descent_slope(px_m, px_p)),
                 jnp.where(off, 0.0, _descent_slope(qy_m, qy_p)))
 

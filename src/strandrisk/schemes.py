@@ -29,18 +29,33 @@ _EPS_REL = 1e-6
 _EPS_ABS = 1e-10
 
 
-def _pad_linear(phi: jnp.ndarray, k: int, axis: int) -> jnp.ndarray:
-    """Pad ``axis`` with ``k`` linearly extrapolated ghost cells on each side."""
+def _pad_linear(phi: jnp.ndarray, k: int, axis: int, floor: bool = False) -> jnp.ndarray:
+    """Pad ``axis`` with ``k`` linearly extrapolated ghost cells on each side.
+
+    ``floor``: no ghost lies below its edge cell (the outward slope is clipped at 0).
+    The value solver needs it: at an edge where the current leaves the box, the plain
+    ghost ``2 J_edge - J_inner`` falls as the cell inside rises (beside an obstacle's
+    shadow, or next to an obstacle cap itself), the edge cell reads the drop as an
+    upwind slope and falls with it, and the pair runs away without bound: a phantom
+    target on the box edge (issue 20: J to -8e3 h among one-cell shoals, -1e19 h where
+    the inner neighbour is a capped obstacle). With the floor a ghost depends on the
+    cells inside only through ``max(J_edge, 2 J_edge - J_inner)``: it can never fall
+    below the edge cell. The target lies inside the box, so a value that grows outward
+    (the distance-like J of every closed form) keeps its linear ghosts unchanged.
+    """
     n = phi.shape[axis]
     first = lax.slice_in_dim(phi, 0, 1, axis=axis)
     second = lax.slice_in_dim(phi, 1, 2, axis=axis)
     last = lax.slice_in_dim(phi, n - 1, n, axis=axis)
     before = lax.slice_in_dim(phi, n - 2, n - 1, axis=axis)
+    d_lo, d_hi = second - first, last - before
+    if floor:
+        d_lo, d_hi = jnp.minimum(d_lo, 0.0), jnp.maximum(d_hi, 0.0)
     shape = [1] * phi.ndim
     shape[axis] = k
     i = jnp.arange(1, k + 1, dtype=phi.dtype).reshape(shape)
-    lo = first - jnp.flip(i, axis) * (second - first)
-    hi = last + i * (last - before)
+    lo = first - jnp.flip(i, axis) * d_lo
+    hi = last + i * d_hi
     return jnp.concatenate([lo, phi, hi], axis=axis)
 
 
@@ -77,13 +92,14 @@ def _weno5(v1, v2, v3, v4, v5):
     return (a1 * f1 + a2 * f2 + a3 * f3) / (a1 + a2 + a3)
 
 
-def pad_linear_2d(phi: jnp.ndarray, k: int) -> jnp.ndarray:
+def pad_linear_2d(phi: jnp.ndarray, k: int, floor: bool = False) -> jnp.ndarray:
     """``phi`` (ny, nx) with ``k`` linearly extrapolated ghost cells on both axes.
 
     The corners are extrapolated too but no one-sided difference reads them. Input of
-    `one_sided_differences` with ``padded=True``.
+    `one_sided_differences` with ``padded=True``. ``floor``: no ghost below its edge
+    cell (`_pad_linear`; what the value solver uses).
     """
-    return _pad_linear(_pad_linear(phi, k, 0), k, 1)
+    return _pad_linear(_pad_linear(phi, k, 0, floor), k, 1, floor)
 
 
 def one_sided_differences(phi: jnp.ndarray, axis: int, scheme: str, padded: bool = False):
