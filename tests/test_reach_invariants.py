@@ -137,41 +137,77 @@ def test_no_phantom_target_where_the_value_ran_away(name, mask, c):
     assert np.where(np.isfinite(value), j_disc[:, None, None] - value, -np.inf).max() <= 0.0
 
 
-# Known open (issue 20): a pocket of free water walled in by one-cell shoals and their
-# shadows in a strong short wave still falls below its neighbours (TTR 9.5 h under the
-# kinematic bound, 18 cells, found by hypothesis): strict, so a fix turns it red.
+# The first phantom that hypothesis found after the two fixes above: a pocket of free
+# water walled in by one-cell shoals and their shadows, in a strong short wave, fell
+# below its neighbours (TTR 0, 9.5 h = 18 cells under the kinematic bound): WENO
+# stencils read the shadows' smeared values, above every obstacle-free terminal value
+# but below the unsafe threshold. Kept as an example, fixed by the walled band `j_wall`.
 POCKET = {"speed": 1.0, "heading": 1.0, "wave": 0.75, "k_deg": 0.30078125, "phase": 0.0,
           "turn": 0.0, "kind": "shoals", "tx": 11, "ty": 6, "seed": 0}
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="issue 20: a shoal-walled pocket in a strong short wave")
-@settings(max_examples=40, deadline=None, derandomize=True, database=None,
-          suppress_health_check=[HealthCheck.too_slow])
-@given(case)
-@example(POCKET)
-def test_value_and_ttr_invariants_on_random_obstacles_and_currents(c):
+def _solves(c):
     ds = currents(c["speed"], c["heading"], c["wave"], c["k_deg"], c["phase"], c["turn"])
     target = (float(LON[c["tx"]]), float(LAT[c["ty"]]), RADIUS)
     mask = layout(c["kind"], np.random.default_rng(c["seed"]), target)
     sol = solve_mtr(ds, target, u_max_mps=U_MAX, obstacles=obstacles(mask), policy=False)
     free = solve_mtr(ds, target, u_max_mps=U_MAX, policy=False)
-    bound_h, cell_h = kinematic_bound_h(ds, target)
-    ttr, ttr_free = sol.ttr_h.values, free.ttr_h.values
-    value = sol.value.values
-    inside = disc(target)
-    for name, t in (("obstacles", ttr), ("free", ttr_free)):
-        early = np.where(np.isfinite(t), bound_h - t, -np.inf).max()
-        assert early <= 1.5 * cell_h, (name, early, cell_h)  # the kinematic bound
-    # J is nowhere below its least value in the disc (at each time): no phantom target.
-    j_disc = np.min(np.where(inside, value, np.inf), axis=(1, 2))
+    return ds, target, mask, sol, free
+
+
+@settings(max_examples=40, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(case)
+def test_no_phantom_target_on_random_obstacles_and_turning_currents(c):
+    ds, target, mask, sol, free = _solves(c)
+    _, cell_h = kinematic_bound_h(ds, target)
+    ttr, ttr_free, value = sol.ttr_h.values, free.ttr_h.values, sol.value.values
+    # J is nowhere below its least value in the disc (at each time): the earliest
+    # arrival is at the target. (Measured 0 over 500 random cases; -1e19 h before.)
+    j_disc = np.min(np.where(disc(target), value, np.inf), axis=(1, 2))
     below = np.where(np.isfinite(value), j_disc[:, None, None] - value, -np.inf).max()
-    assert below <= cell_h, below
+    assert below <= 0.01, below
     assert np.isnan(ttr[:, mask]).all() and np.isinf(value[:, mask]).all()
     # No cell reachable only among obstacles but a few along sub-cell ridges, where the
-    # free scheme errs late (`test_obstacles_only_lengthen_trips`; measured up to 6 %).
+    # free scheme errs late (`test_obstacles_only_lengthen_trips`; measured up to 5 %).
     extra = (np.isfinite(ttr) & ~np.isfinite(ttr_free)).sum()
     assert extra <= 0.1 * np.isfinite(ttr_free).sum(), extra
+
+
+@settings(max_examples=40, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(c=case)
+@example(c=POCKET)
+def test_nobody_arrives_faster_than_thrust_plus_the_fastest_current(c):
+    # Stationary currents (turning ones: `test_known_early_arrival_beside_a_turning_outflow_edge`).
+    # A cell and a half: the first-order front is a cell wide (measured at most 1.2
+    # cells over 200 random cases at 2.8 km; 43 cells before the fix).
+    ds, target, mask, sol, free = _solves(dict(c, turn=0.0))
+    bound_h, cell_h = kinematic_bound_h(ds, target)
+    for name, t in (("obstacles", sol.ttr_h.values), ("free", free.ttr_h.values)):
+        early = np.where(np.isfinite(t), bound_h - t, -np.inf).max()
+        assert early <= 1.5 * cell_h, (name, early / cell_h)
+
+
+# Known open (issue 20): in a current that turns over the horizon, the frozen disc's
+# tapered extension meets the steepened terminal beside an outflow edge, and the map
+# reaches cells there early: TTR 0 up to 0.27 deg outside the disc (6.5 cells under the
+# kinematic bound) in the free solve, before and after this fix. Untapering the terminal
+# (1 / max(sigma, sigma_min)) removes it (1.2 cells) but makes a closed-loop plan of
+# `test_reachability` arrive 0.98 h late: not landed. Strict: a fix turns it red.
+TURNING_OUTFLOW = {"speed": 1.184047217230419, "heading": 5.154013705069619,
+                   "wave": 0.7470833597220438, "k_deg": 0.48898603522358886,
+                   "phase": 0.35380690342616916, "turn": 0.5030521815275721,
+                   "kind": "shoals", "tx": 24, "ty": 14, "seed": 2123237475}
+
+
+@pytest.mark.xfail(strict=True, reason="issue 20: early arrival beside an outflow edge in "
+                   "a turning current (target edge, not obstacles)")
+def test_known_early_arrival_beside_a_turning_outflow_edge():
+    ds, target, _, _, free = _solves(TURNING_OUTFLOW)
+    bound_h, cell_h = kinematic_bound_h(ds, target)
+    t = free.ttr_h.values
+    assert np.where(np.isfinite(t), bound_h - t, -np.inf).max() <= 1.5 * cell_h
 
 
 @pytest.mark.parametrize("kind", ["shoals", "coast", "channel", "islands"])

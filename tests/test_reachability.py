@@ -633,7 +633,9 @@ def test_windowed_walled_scheme_equals_the_whole_grid_one(case, monkeypatch):
     for name in ("value", "ttr_h"):
         a, b = windowed[name].values, whole[name].values
         assert (np.isfinite(a) == np.isfinite(b)).all(), name
-        np.testing.assert_allclose(a, b, atol=1e-3, rtol=0, equal_nan=True)
+        # (float32 rounding: 1e-3 h, or 1.4e-5 relative at 80 h after the walled band
+        # grew to the cells above the plain terminal's maximum, issue 20)
+        np.testing.assert_allclose(a, b, atol=1e-3, rtol=2e-5, equal_nan=True)
     for name in ("dvalue_dx", "dvalue_dy"):
         # (s/m, up to ~7 here; J agrees to float32 rounding, ~1e-4 relative after 72 h)
         np.testing.assert_allclose(windowed[name].values, whole[name].values, atol=1e-4,

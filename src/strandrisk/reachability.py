@@ -410,7 +410,7 @@ _KERNEL_COMPILER_OPTIONS = {
 @functools.partial(jax.jit, static_argnames=("scheme", "rk_order", "policy"),
                    compiler_options=_KERNEL_COMPILER_OPTIONS)
 def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_cap, j_high,
-                ueff, cfl, tgt_geom, sigma_min, target_slopes, hazard_rate=None, hazard_t=None,
+                j_wall, ueff, cfl, tgt_geom, sigma_min, target_slopes, hazard_rate=None, hazard_t=None,
                 *, scheme, rk_order, policy=True):
     """Backward MTR from ``save_t[-1]``; returns TTR (h), J (h) and the policy slopes.
 
@@ -477,7 +477,7 @@ def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_c
     def rate(P, vx, vy, masks, tgt, obs, inv_dx_, lc=None):
         """dJ/dtau from the padded J ``P``; ``obs`` None: no obstacle cell in there."""
         px_m, px_p, qy_m, qy_p = _slopes(P, vx, vy, masks, inv_dx_, inv_dy, ueff, scheme,
-                                         j_high)
+                                         j_wall)
         p = 0.5 * (px_m + px_p)
         q = 0.5 * (qy_m + qy_p)
         ham = p * vx + q * vy - ueff * jnp.sqrt(p * p + q * q)
@@ -490,7 +490,7 @@ def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_c
     def policy_slopes(P, vx, vy, masks, off, inv_dx_):
         """The saved policy slopes: first order (Godunov next to unsafe cells)."""
         px_m, px_p, qy_m, qy_p = _slopes(P, vx, vy, masks, inv_dx_, inv_dy, ueff, "first",
-                                         j_high)
+                                         j_wall)
         return (jnp.where(off, 0.0, _descent_slope(px_m, px_p)),
                 jnp.where(off, 0.0, _descent_slope(qy_m, qy_p)))
 
@@ -526,7 +526,7 @@ def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_c
                 # and the masks are built once per step instead of once per stage
                 # (interleaved A/B, min of 15: gyre kernel 0.86x; TTR within 1.5e-5 h of
                 # the per-stage masks, the same reachable set).
-                masks = _wall_masks(obstacle | (J > j_high), k, 1)
+                masks = _wall_masks(obstacle | (J > j_wall), k, 1)
             for st in range(rk_order):
                 vx, vy = currents_at(t_end - (tau + c_rk[st] * dtau))
                 lc = cost_at(t_end - (tau + c_rk[st] * dtau))  # l = w h outside T
@@ -550,7 +550,7 @@ def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_c
             cut, cut_padded, inv_dx_w = windowed(r0, c0)
             base, base_w = J, cut(J)
             obs_w, tgt_w = cut(obstacle), cut(target)
-            masks = _wall_masks(cut(obstacle | (J > j_high)), k, 1)
+            masks = _wall_masks(cut(obstacle | (J > j_wall)), k, 1)
             for st in range(rk_order):
                 vx, vy = currents_at(t_end - (tau + c_rk[st] * dtau))
                 lc = cost_at(t_end - (tau + c_rk[st] * dtau))  # l = w h outside T
@@ -573,7 +573,7 @@ def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_c
             """
             if not walled or win is None:
                 return frozen(step_full(J, tau), tau + dtau)
-            r0, c0, fits = _window_start(obstacle | (J > j_high), win, k + 2)
+            r0, c0, fits = _window_start(obstacle | (J > j_wall), win, k + 2)
             return frozen(jax.lax.cond(fits, lambda J: step_windowed(J, tau, r0, c0, fits),
                                        lambda J: step_full(J, tau), J), tau + dtau)
 
@@ -596,7 +596,7 @@ def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_c
             value_h = jnp.where(unsafe, jnp.inf, J / 3600.0)
             if not policy:
                 return ttr_h, value_h
-            masks = _wall_masks(unsafe, 1, 0) if walled else None
+            masks = _wall_masks(obstacle | (J > j_wall), 1, 0) if walled else None
             gx, gy = policy_slopes(_padded(J, 1), vx, vy, masks, off, inv_dx)
             return ttr_h, value_h, gx, gy
 
@@ -818,6 +818,7 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
     ueff = u_max_mps - disturbance_mps
     inv_dx = 1.0 / (dlon * M_PER_DEG * np.cos(np.deg2rad(lat)))[:, None]
     inv_dy = 1.0 / (dlat * M_PER_DEG)
+    g0_plain_max = float(g0.max())
     if signed:
         h_m = 1.0 / min(inv_dx.min(), inv_dy)  # the largest cell side, m
         tgt_geom = target_edge.edge_geometry(LON2, LAT2, (t_lon, t_lat, t_r), h_m=h_m)
@@ -832,6 +833,12 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
     j_cap = float(2.0 * g0.max() + span_s + 3600.0)
     j_high = float(g0.max() + 0.25 * (j_cap - g0.max()))
     j_cap, j_high = hazard_cost.raise_caps(j_cap, j_high, budget_s)
+    # The walled scheme (first-order, Godunov next to the wall) runs around every cell
+    # above the plain terminal's maximum too: a free value there came from the cap
+    # (a shadow smeared by the scheme, below j_high) or from the steepened edge. WENO
+    # stencils across such a ridge gave a two-cell corridor between two shoals' shadows
+    # a steep false slope and a phantom target (issue 20).
+    j_wall = min(j_high, g0_plain_max + 3600.0 + budget_s)
 
     # Small inputs go in as numpy float32 (the jit's C++ path transfers them): each
     # ``jnp.asarray(x, f32)`` / ``jnp.float32(x)`` with a dtype change is an eager
@@ -842,7 +849,7 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
         jnp.asarray(u_arr), jnp.asarray(v_arr),
         np.asarray(field_s, f32), np.asarray(save_s, f32), np.asarray(inv_dx, f32),
         f32(inv_dy), target_mask, obstacle, g0,
-        f32(j_cap), f32(j_high), f32(u_max_mps - disturbance_mps), f32(s.cfl),
+        f32(j_cap), f32(j_high), f32(j_wall), f32(u_max_mps - disturbance_mps), f32(s.cfl),
         tgt_geom, f32(s.target_sigma_min * (u_max_mps - disturbance_mps)), np.bool_(signed),
         *(() if w_hazard == 0 else (np.float32(w_hazard) * hz[0], hz[1])),
         scheme=s.scheme, rk_order=s.rk_order, policy=bool(policy) or hz is not None)
