@@ -410,8 +410,8 @@ _KERNEL_COMPILER_OPTIONS = {
 @functools.partial(jax.jit, static_argnames=("scheme", "rk_order", "policy"),
                    compiler_options=_KERNEL_COMPILER_OPTIONS)
 def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_cap, j_high,
-                j_wall, ueff, cfl, tgt_geom, sigma_min, target_slopes, hazard_rate=None, hazard_t=None,
-                *, scheme, rk_order, policy=True):
+                j_wall, ueff, cfl, tgt_geom, sigma_min, target_slopes, hazard_rate=None,
+                hazard_t=None, *, scheme, rk_order, policy=True):
     """Backward MTR from ``save_t[-1]``; returns TTR (h), J (h) and the policy slopes.
 
     ``tgt_geom`` (3, ny, nx): the frozen cells' signed distance to the disc edge (m,
