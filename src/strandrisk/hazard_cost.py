@@ -222,16 +222,23 @@ def hazard_variables(ttr_h, value_h, gxs, gys, *, weight, budget_s, u, v, field_
         np.asarray(hazard_t, f32), f32(ueff), f32(0.9), np.asarray(tgt_geom, f32),
         f32(sigma_min)))
     left_h = ((save_s[-1] - save_s) / 3600.0)[:, None, None]
+    # The transported hours are the feedback route's (first-order upwind transport,
+    # slower than the value's front): in a lane they ran up to 2x the value's travel
+    # time in 15 % of the cells (issue 20), and in the frozen cells they are the
+    # signed-distance extension's (<= 0). An hour in hazard is an hour of the trip, so
+    # they are held to [0, trip]: hours <= ttr <=> hours <= cost / (1 + w).
     if weight == 0:
         ttr = np.asarray(ttr_h)
         cost = ttr.copy()
+        hours = np.clip(hours, 0.0, np.nan_to_num(ttr, nan=0.0))
     else:
         # The route's own arrival decides (the budget's ramp lowers J just outside the
         # reachable set, so ``J <= B`` would admit a band there).
         reach = free & (value_h * 3600.0 <= budget_s) & (arrives >= 0.5)
         cost = np.where(reach, np.maximum(left_h + value_h, 0.0), np.nan).astype(f32)
-        ttr = np.where(reach, np.clip(cost - weight * hours, 0.0, None), np.nan).astype(f32)
-    haz = np.where(np.isfinite(ttr), np.clip(hours, 0.0, None), np.nan).astype(f32)
+        hours = np.clip(hours, 0.0, np.nan_to_num(cost, nan=0.0) / (1.0 + weight))
+        ttr = np.where(reach, cost - weight * hours, np.nan).astype(f32)
+    haz = np.where(np.isfinite(ttr), hours, np.nan).astype(f32)
     return {
         "ttr_h": (dims, ttr, {"units": "h", "long_name": "travel time of the cost-optimal "
                               "route to the target (D*)"}),
