@@ -43,7 +43,8 @@ def _benchmark(args) -> int:
     try:
         df = from_preset(args.preset).run_benchmark(
             args.results, controllers=args.controllers, scheduler=args.scheduler,
-            workers=args.workers, hazard_half_width_km=args.hazard_half_width_km)
+            workers=args.workers, hazard_half_width_km=args.hazard_half_width_km,
+            perfect_forecast=args.perfect_forecast)
         print(f"{len(df)} records in {args.results}")
         return 0
     except ValueError as err:  # bad input: one line, no traceback
@@ -87,6 +88,9 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--hazard-half-width-km", type=float, default=None,
                    help="record hours/km in the shipping lanes (REAL, this half width) and the "
                         "garbage patch (APPROXIMATE); lets Hazard-MTR-w<w> fly")
+    m.add_argument("--perfect-forecast", action="store_true",
+                   help="plan on the truth (the paper's known currents): what strands "
+                        "then is the solver's or the controller's, not the forecast's")
     m.set_defaults(func=_benchmark)
 
     e = sub.add_parser("env", help="print the environment record")

@@ -230,7 +230,8 @@ class Scenario:
         return region_layers(r.pad(0.5), resolution_deg, half_width_km=half_width_km)
 
     def run_benchmark(self, results, *, controllers=None, scheduler: str | None = None,
-                      workers: int | None = None, hazard_half_width_km: float | None = None):
+                      workers: int | None = None, hazard_half_width_km: float | None = None,
+                      perfect_forecast: bool = False):
         """Missions and closed-loop runs of this scenario into the store ``results``.
 
         ``strandrisk benchmark`` and notebooks 04-05 do the same. Resumable: missions are
@@ -238,7 +239,9 @@ class Scenario:
         "serial", a scheduler address, or None for a LocalCluster of ``workers``.
         ``hazard_half_width_km``: with a lane half width, the hazard layers of the paper's
         region (`hazard_layers`) ride along: every record gets its hours and km inside
-        each layer, and ``Hazard-MTR-w<w>`` controllers can fly.
+        each layer, and ``Hazard-MTR-w<w>`` controllers can fly. ``perfect_forecast``:
+        the controllers plan on the truth (`strandrisk.sources.PerfectForecast`), the
+        paper's known-currents case; the store is the preset's name + "+perfect".
         Returns `strandrisk.benchmark.load_results` of the store.
         """
         import os
@@ -263,7 +266,12 @@ class Scenario:
         client = None if scheduler == "serial" else dask_client(
             scheduler, workers or os.cpu_count() or 1)
         try:
-            return run_benchmark(missions, source, obstacles, results, preset=self.name,
+            if perfect_forecast:
+                from .sources import PerfectForecast
+
+                source = PerfectForecast(source)
+            name = f"{self.name}+perfect" if perfect_forecast else self.name
+            return run_benchmark(missions, source, obstacles, results, preset=name,
                                  settings=self.benchmark_settings(controllers), client=client,
                                  hazard=hazard)
         finally:

@@ -157,3 +157,47 @@ class PersistenceSource(DatasetSource):
                                       f"for {self.horizon.astype('timedelta64[h]')}",
                      "currents_label": self.label}
         return out
+
+
+class PerfectForecast:
+    """Any current source with its truth as the forecast: the paper's "known currents".
+
+    The paper's guarantee (Sec. III) is for a policy flown on the currents it planned on;
+    wrapping the benchmark's source in this isolates the solver and controller from
+    forecast error: the forecast issued at ``issued`` is the source's own hindcast over
+    the same horizon and box (issue times, period and truth unchanged).
+
+    Parameters
+    ----------
+    source
+        A current source (`strandrisk.ocean.SyntheticOcean`, `DatasetSource`,
+        `strandrisk.currents.FileCurrentSource`, ...).
+    horizon : np.timedelta64, optional
+        Forecast length (default: the source's ``horizon`` or ``settings.horizon_h``,
+        else 5 days).
+    """
+
+    def __init__(self, source, horizon=None):
+        self.source = source
+        if horizon is None:
+            horizon = getattr(source, "horizon", None)
+        if horizon is None and hasattr(getattr(source, "settings", None), "horizon_h"):
+            horizon = np.timedelta64(int(source.settings.horizon_h), "h")
+        self.horizon = np.timedelta64(_FIVE_DAYS if horizon is None else horizon, "s")
+        self.label = f"{getattr(source, 'label', type(source).__name__)}, perfect forecasts"
+
+    def __getattr__(self, name):  # everything else is the source's own
+        return getattr(self.source, name)
+
+    def hindcast(self, start, end, region=None) -> xr.Dataset:
+        """The source's truth."""
+        return self.source.hindcast(start, end, region)
+
+    def forecast(self, issued, region=None) -> xr.Dataset:
+        """The truth from ``issued`` over the horizon (cut at the source's end)."""
+        issued = np.datetime64(issued, "s")
+        end = issued + self.horizon
+        last = getattr(self.source, "end", None)
+        if last is not None:
+            end = min(end, np.datetime64(last, "s"))
+        return self.source.hindcast(issued, end, region)
