@@ -106,6 +106,22 @@ form in the tests) and lets nothing leak anywhere else. This walled scheme costs
 the wall-free one per cell; where the unsafe cells fit in a fixed window (a third of
 the box a side) it runs there only, and the wall-free scheme elsewhere.
 
+Three guards keep the cap out of the free cells' values (issue 20: without them the
+value ran away beside obstacles, J down to -1e19 h, TTR 0 up to 1.4 deg from the disc,
+phantom targets that pulled MTR ashore on a perfect forecast):
+
+* the tangential slope that one axis's Godunov maximiser sees comes from the other
+  axis's free sides only (`_free_side_slope`): a cap slope there moved the maximiser
+  to the cap too, and in a concave corner ``H = P v_x + Q v_y - ueff |(P, Q)|`` of two
+  cap slopes fell without bound;
+* the walled band (masks and free sides) surrounds every cell above the plain
+  terminal's maximum (``j_wall``), not only those above ``j_high``: a shadow smeared
+  below ``j_high`` is still no obstacle-free value, and WENO stencils across it gave a
+  corridor between two shoals' shadows a steep false slope;
+* no ghost cell at the box edge lies below its edge cell (`schemes._pad_linear`): a
+  linear ghost through a capped neighbour, or at an outflow edge whose inner cell
+  rises, dragged the edge cell down with it.
+
 Obstacle regridding: a solver cell is an obstacle if any obstacle cell of the
 `strandrisk.bathymetry.load_obstacles` grid overlaps it with positive area
 (conservative: never loses an obstacle, grows it by up to one solver cell).
