@@ -106,3 +106,16 @@ def test_mtr_never_strands_on_known_currents_from_a_safe_reachable_start(name):
     mtr = np.array(outcomes["MTR"])
     assert not (mtr == 2).any(), mtr  # never stranded
     assert (mtr == 1).all(), mtr  # and it keeps the map's promise: it arrives
+
+
+def test_perfect_forecast_is_the_truth_and_travels_to_a_worker():
+    import pickle
+
+    truth = CASES["coast"][0]()
+    source = PerfectForecast(DatasetSource(truth))
+    fc = source.forecast(T0 + np.timedelta64(1, "D"), REGION)
+    hc = source.hindcast(T0 + np.timedelta64(1, "D"), T0 + np.timedelta64(5, "D"), REGION)
+    xr.testing.assert_identical(fc, hc)  # 5 days from T0 + 1 d, cut at the truth's end
+    assert source.latest_issue(T0 + np.timedelta64(30, "h")) == T0 + np.timedelta64(1, "D")
+    back = pickle.loads(pickle.dumps(source))  # a Dask worker gets it pickled
+    xr.testing.assert_identical(back.forecast(T0, REGION), source.forecast(T0, REGION))

@@ -187,6 +187,10 @@ class PerfectForecast:
         self.label = f"{getattr(source, 'label', type(source).__name__)}, perfect forecasts"
 
     def __getattr__(self, name):  # everything else is the source's own
+        # (not "source" itself, nor dunders: unpickling on a Dask worker asks before
+        # __dict__ is filled, and the lookup would recurse)
+        if name == "source" or name.startswith("__"):
+            raise AttributeError(name)
         return getattr(self.source, name)
 
     def hindcast(self, start, end, region=None) -> xr.Dataset:
