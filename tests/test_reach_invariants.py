@@ -237,16 +237,19 @@ def test_obstacles_only_lengthen_trips(kind, speed):
     assert lower <= cell_h, lower
 
 
-# Known open (issue 20): the walled (first-order Godunov) and free (WENO + Lax-Friedrichs)
-# schemes disagree beside an obstacle that the free tube never reaches -- up to 8.1 h and
-# 1.9 % of the tube's cells measured here (the free scheme's dissipation errs late along
-# the disc's outflow edge and sub-cell ridges); strict, so a fix turns it red.
+# Known open (issue 20): obstacles placed only in cells the free tube never reaches still
+# change the tube. Measured over 145 random layouts (first-order front, cells of
+# crossing time at the fastest speed, against the 3 x 3 range of the free map): up to
+# 47 cells *late*, 0.13-0.55 deg from the disc edge (the same before the fix: up to 36),
+# and in this case 26 cells *early* along a divergence ridge narrower than a cell,
+# which the walled (Godunov) scheme keeps and the free (WENO + Lax-Friedrichs) one
+# smears late. Strict, so a fix turns it red.
 NEVER_IN_REACH = dict(speed=0.0, heading=0.0, wave=0.5, k_deg=0.5, phase=0.0, turn=0.0,
                       kind="shoals", tx=6, ty=6, seed=0)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 20: walled vs free scheme beside unreached "
-                   "obstacles (8.1 h, 1.9 % of the tube's cells)")
+@pytest.mark.xfail(strict=True, reason="issue 20: obstacles outside the free tube still "
+                   "change it (walled vs free scheme)")
 def test_obstacles_never_in_reach_change_nothing():
     # An obstacle in cells the free tube never reaches lies on no optimal route (a route
     # through a cell would make that cell reachable), so the tube is unchanged.
