@@ -305,8 +305,8 @@ def _free_side_slope(s_m, s_p, unsafe_m, unsafe_p):
                      jnp.where(unsafe_p, s_m, 0.5 * (s_m + s_p)))
 
 
-def _neighbours_unsafe(P, shape, j_high):
-    """West, east, south and north neighbours above ``j_high`` (obstacles included).
+def _neighbours_unsafe(P, shape, j_wall):
+    """West, east, south and north neighbours above ``j_wall`` (obstacles included).
 
     ``P`` is the padded field of `_slopes`, ``shape`` its interior's: ghost cells are
     linear extrapolations, so beyond an obstacle on the box edge they read unsafe too.
@@ -315,12 +315,12 @@ def _neighbours_unsafe(P, shape, j_high):
     k0, k1 = (P.shape[0] - ny) // 2, (P.shape[1] - nx) // 2
 
     def at(dy, dx):
-        return jax.lax.slice(P, (k0 + dy, k1 + dx), (k0 + dy + ny, k1 + dx + nx)) > j_high
+        return jax.lax.slice(P, (k0 + dy, k1 + dx), (k0 + dy + ny, k1 + dx + nx)) > j_wall
 
     return at(0, -1), at(0, 1), at(-1, 0), at(1, 0)
 
 
-def _slopes(P, vx, vy, masks, inv_dx, inv_dy, ueff, scheme, j_high=None):
+def _slopes(P, vx, vy, masks, inv_dx, inv_dy, ueff, scheme, j_wall=None):
     """One-sided slopes (s/m) of the padded field ``P``; Godunov next to unsafe cells.
 
     ``P`` is `schemes.pad_linear_2d` of J (or a window of it, ghost ring included) with
@@ -333,6 +333,8 @@ def _slopes(P, vx, vy, masks, inv_dx, inv_dy, ueff, scheme, j_high=None):
     upstream at the net speed ``|v_n| - ueff`` where the current into the unsafe set
     beats the thrust, not at all where the vessel can hold off.
     ``masks``: `_wall_masks` (None: nothing unsafe here, all of this skipped).
+    ``j_wall``: with masks, the threshold above which a neighbour counts as a wall for
+    the other axis's tangential slope (`_free_side_slope`).
     """
     fxm, fxp, hxm, hxp = schemes.one_sided_differences(P, 1, scheme, padded=True)
     fym, fyp, hym, hyp = schemes.one_sided_differences(P, 0, scheme, padded=True)
@@ -343,7 +345,7 @@ def _slopes(P, vx, vy, masks, inv_dx, inv_dy, ueff, scheme, j_high=None):
     px_p = jnp.where(near_x, fxp, hxp) * inv_dx
     qy_m = jnp.where(near_y, fym, hym) * inv_dy
     qy_p = jnp.where(near_y, fyp, hyp) * inv_dy
-    w_un, e_un, s_un, n_un = _neighbours_unsafe(P, px_m.shape, j_high)
+    w_un, e_un, s_un, n_un = _neighbours_unsafe(P, px_m.shape, j_wall)
     gx = _godunov_slope(px_m, px_p, vx, _free_side_slope(qy_m, qy_p, s_un, n_un), ueff)
     px_m = jnp.where(on_x, gx, px_m)
     px_p = jnp.where(on_x, gx, px_p)

@@ -263,14 +263,14 @@ class Scenario:
             from .missions import generate_missions
 
             missions = generate_missions(self.mission_settings(), source, obstacles)
+        if perfect_forecast:  # after the missions: they are drawn on the truth anyway
+            from .sources import PerfectForecast
+
+            source = PerfectForecast(source)
+        name = f"{self.name}+perfect" if perfect_forecast else self.name
         client = None if scheduler == "serial" else dask_client(
             scheduler, workers or os.cpu_count() or 1)
         try:
-            if perfect_forecast:
-                from .sources import PerfectForecast
-
-                source = PerfectForecast(source)
-            name = f"{self.name}+perfect" if perfect_forecast else self.name
             return run_benchmark(missions, source, obstacles, results, preset=name,
                                  settings=self.benchmark_settings(controllers), client=client,
                                  hazard=hazard)
