@@ -187,7 +187,7 @@ def test_no_phantom_target_on_random_obstacles_and_turning_currents(c):
 @given(c=case)
 @example(c=POCKET)
 def test_nobody_arrives_faster_than_thrust_plus_the_fastest_current(c):
-    # Stationary currents (turning ones: `test_known_early_arrival_beside_a_turning_outflow_edge`).
+    # Stationary currents (turning ones: `test_nobody_arrives_faster_than_the_bound_in_a_turning_current`).
     # Open water: a cell and a half, the first-order front is a cell wide (measured at
     # most 1.2 cells over 200 random cases at 2.8 km). Among obstacles: EARLY_CELLS
     # (43 cells before the fix).
@@ -199,25 +199,35 @@ def test_nobody_arrives_faster_than_thrust_plus_the_fastest_current(c):
         assert early <= tol * cell_h, (name, early / cell_h)
 
 
-# Known open (issue 20): in a current that turns over the horizon, the frozen disc's
-# tapered extension meets the steepened terminal beside an outflow edge, and the map
-# reaches cells there early: TTR 0 up to 0.27 deg outside the disc (6.5 cells under the
-# kinematic bound) in the free solve, before and after this fix. Untapering the terminal
-# (1 / max(sigma, sigma_min)) removes it (1.2 cells) but makes a closed-loop plan of
-# `test_reachability` arrive 0.98 h late: not landed. Strict: a fix turns it red.
+# The first early arrival hypothesis found in a current that turns over the horizon:
+# beside an outflow edge the steepened terminal's valley between two spikes, one hour
+# before t_end, and a cell 2.7 cells outside the disc reached it at once (6.5 before
+# the walled-band fix). Fixed by averaging the terminal's slope (`target_edge`).
 TURNING_OUTFLOW = {"speed": 1.184047217230419, "heading": 5.154013705069619,
                    "wave": 0.7470833597220438, "k_deg": 0.48898603522358886,
                    "phase": 0.35380690342616916, "turn": 0.5030521815275721,
                    "kind": "shoals", "tx": 24, "ty": 14, "seed": 2123237475}
 
+#: Open water in a turning current: the frozen disc's extension follows the current's
+#: turn and the front is a cell wide on either side of the edge. Measured at most 1.80
+#: cells over 150 strong turning currents (1.2-2 m/s waves and drift, 0.3-1 rad turns),
+#: 2.95 before the terminal's slope was averaged.
+TURNING_EARLY_CELLS = 2.0
 
-@pytest.mark.xfail(strict=True, reason="issue 20: early arrival beside an outflow edge in "
-                   "a turning current (target edge, not obstacles)")
-def test_known_early_arrival_beside_a_turning_outflow_edge():
-    ds, target, _, _, free = _solves(TURNING_OUTFLOW)
+turning = case.filter(lambda c: abs(c["turn"]) > 0.2)
+
+
+@settings(max_examples=30, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+@given(c=turning)
+@example(c=TURNING_OUTFLOW)
+def test_nobody_arrives_faster_than_the_bound_in_a_turning_current(c):
+    ds, target, mask, sol, free = _solves(c)
     bound_h, cell_h = kinematic_bound_h(ds, target)
-    t = free.ttr_h.values
-    assert np.where(np.isfinite(t), bound_h - t, -np.inf).max() <= 1.5 * cell_h
+    for name, t, tol in (("obstacles", sol.ttr_h.values, EARLY_CELLS),
+                         ("free", free.ttr_h.values, TURNING_EARLY_CELLS)):
+        early = np.where(np.isfinite(t), bound_h - t, -np.inf).max()
+        assert early <= tol * cell_h, (name, early / cell_h)
 
 
 @pytest.mark.parametrize("kind", ["shoals", "coast", "channel", "islands"])
@@ -246,23 +256,36 @@ def test_obstacles_only_lengthen_trips(kind, speed):
     assert lower <= cell_h, lower
 
 
-# Known open (issue 20): obstacles placed only in cells the free tube never reaches still
-# change the tube. Measured over 145 random layouts (first-order front, cells of
-# crossing time at the fastest speed, against the 3 x 3 range of the free map): up to
-# 47 cells *late*, 0.13-0.55 deg from the disc edge (the same before the fix: up to 36),
-# and in this case 26 cells *early* along a divergence ridge narrower than a cell,
-# which the walled (Godunov) scheme keeps and the free (WENO + Lax-Friedrichs) one
-# smears late. Strict, so a fix turns it red.
-NEVER_IN_REACH = dict(speed=0.0, heading=0.0, wave=0.5, k_deg=0.5, phase=0.0, turn=0.0,
-                      kind="shoals", tx=6, ty=6, seed=0)
+def front_gap_cells(a, b):
+    """How far (cells) the reachable set of ``a`` reaches beyond that of ``b`` at worst:
+    the largest distance from a cell reachable in ``a`` only to the nearest cell
+    reachable in ``b``, over the saved times (TTR maps, NaN = unreachable)."""
+    gap = 0.0
+    for ra, rb in zip(np.isfinite(a), np.isfinite(b)):
+        extra = ra & ~rb
+        if extra.any():
+            gap = max(gap, ndimage.distance_transform_edt(~rb)[extra].max() if rb.any()
+                      else np.inf)
+    return gap
+
+
+# Known open (issue 20): obstacles placed only in cells the free tube never reaches
+# still move its front, which they cannot (such a cell lies on no optimal route). The
+# walled scheme is first order beside unsafe cells, the free one WENO5. Measured as the
+# front's position (a TTR difference is a front gap over the front's speed, and
+# ill-conditioned where the front stalls), in a pure 1 deg wave of 0.3 m/s that the
+# grid resolves (the free front within 2 cells of a 2x and a 4x finer grid's): the
+# walled front lies 3 cells ahead (optimistic) in the first case and 11 behind in the
+# second. In shorter waves both fronts lie up to 22 cells from the 4x grid's, along
+# divergence ridges narrower than a cell (a resolution limit). Strict: a fix turns it red.
+NEVER_IN_REACH = [dict(speed=0.0, heading=0.0, wave=0.3, k_deg=1.0, phase=phase, turn=0.0,
+                       kind="shoals", tx=6, ty=6, seed=0) for phase in (4.125, 1.5)]
 
 
 @pytest.mark.xfail(strict=True, reason="issue 20: obstacles outside the free tube still "
-                   "change it (walled vs free scheme)")
-def test_obstacles_never_in_reach_change_nothing():
-    # An obstacle in cells the free tube never reaches lies on no optimal route (a route
-    # through a cell would make that cell reachable), so the tube is unchanged.
-    c = NEVER_IN_REACH
+                   "move its front (first-order walled band vs WENO5)")
+@pytest.mark.parametrize("c", NEVER_IN_REACH, ids=["ahead", "behind"])
+def test_obstacles_never_in_reach_do_not_move_the_front(c):
     ds = currents(c["speed"], c["heading"], c["wave"], c["k_deg"], c["phase"], c["turn"])
     target = (float(LON[c["tx"]]), float(LAT[c["ty"]]), RADIUS)
     free = solve_mtr(ds, target, u_max_mps=U_MAX, policy=False)
@@ -270,11 +293,8 @@ def test_obstacles_never_in_reach_change_nothing():
     mask = layout(c["kind"], np.random.default_rng(c["seed"]), target) & never
     assert mask.any()
     sol = solve_mtr(ds, target, u_max_mps=U_MAX, obstacles=obstacles(mask), policy=False)
-    _, cell_h = kinematic_bound_h(ds, target)
     a, b = sol.ttr_h.values, free.ttr_h.values
-    assert (np.isfinite(a) == np.isfinite(b)).mean() > 0.995
-    both = np.isfinite(a) & np.isfinite(b)
-    assert np.abs(a[both] - b[both]).max() <= cell_h
+    assert front_gap_cells(a, b) <= 1.5 and front_gap_cells(b, a) <= 1.5
 
 
 @settings(max_examples=30, deadline=None, derandomize=True, database=None,

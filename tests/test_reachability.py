@@ -637,9 +637,14 @@ def test_windowed_walled_scheme_equals_the_whole_grid_one(case, monkeypatch):
         # grew to the cells above the plain terminal's maximum, issue 20)
         np.testing.assert_allclose(a, b, atol=1e-3, rtol=2e-5, equal_nan=True)
     for name in ("dvalue_dx", "dvalue_dy"):
-        # (s/m, up to ~7 here; J agrees to float32 rounding, ~1e-4 relative after 72 h)
-        np.testing.assert_allclose(windowed[name].values, whole[name].values, atol=1e-4,
-                                   rtol=1e-3)
+        # (s/m, up to ~7 here; J agrees to float32 rounding, ~1e-4 relative after 72 h).
+        # On a symmetric ridge both sides are equally steep and float32 rounding picks
+        # the side (`_descent_slope`): the same slope, either sign (12 of 4.8e5 values).
+        a, b = windowed[name].values, whole[name].values
+        close = np.isclose(a, b, atol=1e-4, rtol=1e-3) | (np.isnan(a) & np.isnan(b))
+        tie = np.isclose(a, -b, atol=1e-4, rtol=1e-3)
+        assert (close | tie).all(), name
+        assert (~close).mean() < 1e-4, name
     if case == "small_obstacle":  # no shadow (u_max > |c|): the window always fits
         inf = ~np.isfinite(windowed.value.values)
         assert (inf == windowed.obstacle.values[None]).all()

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 import numpy as np
+from scipy import ndimage
 
 from .grid import M_PER_DEG
 
@@ -73,12 +74,21 @@ def steepened_terminal(g0, geom, frozen, u, v, field_s, t_end_s, ueff, sigma_min
     where a start cannot reach, the plan still steers to end as near the disc as it can
     (``g0`` is the distance), not toward wherever the local current at ``t_end`` points
     at the disc (``1 / sigma`` far out: steeper by up to 60x where it does).
+
+    The slope is averaged over each 3 x 3 block of cells: cell by cell it jumps where
+    ``sigma`` crosses ``sigma_min`` or 0 between neighbours (a shear, or the normal
+    turning round the disc), and the raise left one- or two-cell valleys between spikes
+    of tens of hours. The WENO stencils undershot into such a valley at the first
+    steps: in a turning current a cell 2.7 cells outside the disc reached it at once,
+    J below the disc's own value, one hour before ``t_end`` (issue 20; 0 cells with the
+    average, and 2.95 -> 1.80 cells at most over 150 strong turning currents).
     """
     i = int(np.clip(np.searchsorted(field_s, t_end_s, side="right") - 1, 0, len(field_s) - 2))
     w = float(np.clip((t_end_s - field_s[i]) / (field_s[i + 1] - field_s[i]), 0.0, 1.0))
     vx = (1.0 - w) * u[i].astype(np.float64) + w * u[i + 1]
     vy = (1.0 - w) * v[i].astype(np.float64) + w * v[i + 1]
     slope = tapered_slope(ueff - (vx * geom[1] + vy * geom[2]), sigma_min, np)
+    slope = ndimage.uniform_filter(slope, size=3, mode="nearest")  # no valleys (above)
     band = 3.0 * h_m
     phi = np.maximum(geom[0], 0.0)
     steep = np.minimum(phi, np.maximum(2.0 * band - phi, 0.0)) * slope + 1.0
