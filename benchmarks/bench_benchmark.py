@@ -10,7 +10,7 @@ Run on demand (not a unit test):
 3. flies them again on a Dask LocalCluster of 1 and of 2 workers (127.0.0.1), and
    prints the wall times and the parallel efficiency t1 / (2 t2); then on Dask's stock
    one-worker LocalCluster (its 64 KiB glibc trim threshold), the peer of
-   `strandrisk.cluster.local_client`;
+   `strandrisk.study.cluster.local_client`;
 4. projects the paper preset (1146 missions x 6 controllers) on this machine.
 Goal (issue): the paper preset in under 2 hours here.
 """
@@ -24,10 +24,10 @@ import time
 import numpy as np
 from dask.distributed import Client, LocalCluster
 
-from strandrisk import benchmark as bm
-from strandrisk import missions as ms
-from strandrisk.cluster import local_client
-from strandrisk.scenario import Scenario
+from strandrisk.repro.scenario import Scenario
+from strandrisk.study import benchmark as bm
+from strandrisk.study import missions as ms
+from strandrisk.study.cluster import local_client
 
 PAPER_MISSIONS = 1146
 

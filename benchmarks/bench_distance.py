@@ -18,8 +18,8 @@ import xarray as xr
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from strandrisk import bathymetry
-from strandrisk.grid import PAPER_REGION, haversine_km
+from strandrisk.fields import bathymetry
+from strandrisk.fields.grid import PAPER_REGION, haversine_km
 
 
 def four_connected_km(obstacle: xr.DataArray) -> np.ndarray:

@@ -11,7 +11,7 @@ package with grid.M_PER_DEG (mean Earth radius, 111,195 m per degree). The compa
 is like-for-like: strandrisk runs here with ``m_per_deg=1852 * 60``; the package
 default stays the mean radius, the one its haversine distances use.
 
-strandrisk is timed with both engines: the Numba floater loop (`strandrisk.drift`,
+strandrisk is timed with both engines: the Numba floater loop (`strandrisk.sim.drift`,
 the default for free floaters) on one thread -- like for like with OceanParcels' one
 -- and on two, and the JAX loop (which also carries controllers) in float64 and
 float32. The headline ratio is Parcels / Numba on one thread.
@@ -35,10 +35,10 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from strandrisk import grid
-from strandrisk.bathymetry import load_obstacles, sample_free_points
-from strandrisk.schema import OUTCOME_FLAGS, currents_dataset
-from strandrisk.simulation import simulate
+from strandrisk.fields import grid
+from strandrisk.fields.bathymetry import load_obstacles, sample_free_points
+from strandrisk.fields.schema import OUTCOME_FLAGS, currents_dataset
+from strandrisk.sim.simulation import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 PARCELS_PY = ROOT / ".venv-parcels" / "bin" / "python"

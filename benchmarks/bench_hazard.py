@@ -26,8 +26,8 @@ import xarray as xr
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_hj import U_MAX, gyre_problem, mission_problem  # noqa: E402
 
-from strandrisk import hazards  # noqa: E402
-from strandrisk.reachability import solve_mtr  # noqa: E402
+from strandrisk.fields import hazards  # noqa: E402
+from strandrisk.reach.reachability import solve_mtr  # noqa: E402
 
 REPEATS = 5
 

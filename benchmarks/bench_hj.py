@@ -46,11 +46,11 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from strandrisk import analytic
-from strandrisk.grid import M_PER_DEG
-from strandrisk.reachability import SolverSettings, solve_mtr
-from strandrisk.schema import to_seconds
-from strandrisk.zermelo import zermelo_time_s
+from strandrisk.fields.grid import M_PER_DEG
+from strandrisk.fields.schema import to_seconds
+from strandrisk.ocean import analytic
+from strandrisk.reach.reachability import SolverSettings, solve_mtr
+from strandrisk.reach.zermelo import zermelo_time_s
 
 ROOT = Path(__file__).resolve().parents[1]
 PEER_PY = ROOT / ".venv-hj" / "bin" / "python"

@@ -43,8 +43,8 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from strandrisk.embedded import MED_EXTRACT_REGION, PAPER_EXTRACT_REGION
-from strandrisk.grid import Region, region_axes, wrap_lon
+from strandrisk.fields.embedded import MED_EXTRACT_REGION, PAPER_EXTRACT_REGION
+from strandrisk.fields.grid import Region, region_axes, wrap_lon
 
 #: The paper's region padded by 1 degree: lon -161..-104, lat 14..41.
 BUILD_REGION = PAPER_EXTRACT_REGION

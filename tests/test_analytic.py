@@ -10,9 +10,9 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.interpolate import RegularGridInterpolator
 
-from strandrisk import analytic
-from strandrisk.grid import M_PER_DEG, haversine_km
-from strandrisk.schema import DIMS, check_currents, to_seconds
+from strandrisk.fields.grid import M_PER_DEG, haversine_km
+from strandrisk.fields.schema import DIMS, check_currents, to_seconds
+from strandrisk.ocean import analytic
 
 DAY_S = 86400.0
 

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from strandrisk import bathymetry, paths
-from strandrisk.grid import PAPER_REGION, haversine_km, region_axes
+from strandrisk.fields import bathymetry, paths
+from strandrisk.fields.grid import PAPER_REGION, haversine_km, region_axes
 
 
 @pytest.fixture(autouse=True)
@@ -310,7 +310,7 @@ def test_region_outside_embedded_data_and_bad_settings():
 
 
 def test_island_mask_regrid_is_block_any():
-    from strandrisk import embedded
+    from strandrisk.fields import embedded
 
     land = embedded.load_island_mask()
     lon, lat = region_axes((-125.0, -115.0, 30.0, 36.0), 0.25)

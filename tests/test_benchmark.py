@@ -16,12 +16,12 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from strandrisk import analytic
-from strandrisk import benchmark as bm
-from strandrisk import controllers as ctl
-from strandrisk.bathymetry import load_obstacles
-from strandrisk.missions import MissionSettings, generate_missions, mission_box
-from strandrisk.sources import DatasetSource
+from strandrisk.fields.bathymetry import load_obstacles
+from strandrisk.fields.sources import DatasetSource
+from strandrisk.ocean import analytic
+from strandrisk.study import benchmark as bm
+from strandrisk.study import controllers as ctl
+from strandrisk.study.missions import MissionSettings, generate_missions, mission_box
 
 REGION = (-118.0, -114.0, 30.0, 34.0)
 TIMES = np.arange(np.datetime64("2022-01-01T00"), np.datetime64("2022-01-06T01"),
@@ -152,7 +152,7 @@ import sys
 sys.path.insert(0, {tests!r})
 import xarray as xr
 import test_benchmark as t
-from strandrisk import benchmark as bm
+from strandrisk.study import benchmark as bm
 source, obstacles = t.world()
 missions = xr.load_dataset({missions!r})
 bm.run_benchmark(missions, source, obstacles, {store!r}, preset="kill", settings=t.BENCH,
@@ -220,7 +220,7 @@ def test_missions_and_records_equal_on_a_local_dask_cluster(small_world, tmp_pat
 
     import dask
 
-    from strandrisk.cluster import local_client, trimming_workers
+    from strandrisk.study.cluster import local_client, trimming_workers
 
     source, obstacles, missions = small_world
     one = bm.BenchmarkSettings(controllers=("MTR", "Floating"), forecast_hours=48.0)
@@ -253,7 +253,7 @@ def test_a_cluster_whose_workers_trim_the_heap_is_named_in_a_warning():
     # and where the README says how to unset it.
     from dask.distributed import LocalCluster
 
-    from strandrisk.cluster import dask_client
+    from strandrisk.study.cluster import dask_client
 
     with LocalCluster(n_workers=1, threads_per_worker=1, host="127.0.0.1",
                       dashboard_address="127.0.0.1:0") as stock:
@@ -264,7 +264,7 @@ def test_a_cluster_whose_workers_trim_the_heap_is_named_in_a_warning():
 
 
 def test_mission_period_is_cut_to_the_source_coverage(small_world):
-    from strandrisk.missions import clip_period
+    from strandrisk.study.missions import clip_period
 
     source, _, _ = small_world
     # The world's truth covers 2022-01-01 .. 2022-01-06 with 48 h forecasts.
@@ -283,7 +283,7 @@ def test_hj_controller_switches_to_the_new_forecast_at_its_issue_time(small_worl
     # takes over at exactly that time inside the window, as an hourly replan would.
     import jax.numpy as jnp
 
-    from strandrisk.reachability import policy_thrust
+    from strandrisk.reach.reachability import policy_thrust
 
     source, obstacles, missions = small_world
     m = bm.mission_rows(missions)[0]
@@ -309,7 +309,7 @@ def test_hj_controller_switches_to_the_new_forecast_at_its_issue_time(small_worl
 
 
 def test_hazard_mtr_and_exposure_records(small_world, tmp_path):
-    from strandrisk import hazards
+    from strandrisk.fields import hazards
 
     source, obstacles, missions = small_world
     missions = missions.isel(mission=slice(0, 1))

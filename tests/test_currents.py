@@ -11,8 +11,8 @@ import netCDF4
 import numpy as np
 import pytest
 
-from strandrisk.currents import FileCurrentSource, issue_time, open_currents, unit_scale
-from strandrisk.schema import DIMS, check_currents
+from strandrisk.fields.currents import FileCurrentSource, issue_time, open_currents, unit_scale
+from strandrisk.fields.schema import DIMS, check_currents
 
 T0 = np.datetime64("2022-01-01T00", "ns")
 HOUR = np.timedelta64(1, "h")
@@ -332,7 +332,7 @@ def test_embedded_cmems_snapshot_reads_as_cf():
     """The real DUACS map (ugos/vgos, scalar time) in data/ reads as a one-step field."""
     import xarray as xr
 
-    from strandrisk.paths import DATA_DIR
+    from strandrisk.fields.paths import DATA_DIR
 
     path = DATA_DIR / "cmems_geostrophic_20190223.nc"
     if not path.exists():
@@ -522,7 +522,7 @@ def test_forecast_without_directory_is_the_hindcast(tmp_path):
 
 def test_canonical_dataset_round_trips_through_a_file(tmp_path):
     """A canonical Dataset written to NetCDF is a CF file the reader returns unchanged."""
-    from strandrisk import analytic
+    from strandrisk.ocean import analytic
 
     ds = analytic.double_gyre(region=(-2.0, 2.0, 10.0, 12.0), resolution_deg=0.25)
     ds.to_netcdf(tmp_path / "gyre.nc")

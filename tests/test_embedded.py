@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from strandrisk import embedded, paths
-from strandrisk.grid import PAPER_REGION, region_axes
+from strandrisk.fields import embedded, paths
+from strandrisk.fields.grid import PAPER_REGION, region_axes
 
 BUILD_REGION = PAPER_REGION.pad(1.0)
 
@@ -166,7 +166,7 @@ def test_map_draws_with_networking_impossible(monkeypatch):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from strandrisk import bathymetry
+    from strandrisk.fields import bathymetry
     from strandrisk.plotting import maps
 
     obstacles = bathymetry.load_obstacles((-121.0, -116.0, 31.0, 35.0), cache=False)

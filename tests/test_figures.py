@@ -11,14 +11,14 @@ import pandas as pd
 import pytest
 import xarray as xr
 
-from strandrisk.controllers import CONTROLLERS
-from strandrisk.grid import PAPER_REGION
-from strandrisk.missions import MissionSettings, missions_dataset
+from strandrisk.fields.grid import PAPER_REGION
+from strandrisk.fields.schema import OUTCOME_FLAGS
 from strandrisk.plotting import benchmark as bplots
 from strandrisk.plotting import drift as dplots
 from strandrisk.plotting import legends
 from strandrisk.plotting import ocean as oplots
-from strandrisk.schema import OUTCOME_FLAGS
+from strandrisk.study.controllers import CONTROLLERS
+from strandrisk.study.missions import MissionSettings, missions_dataset
 
 RNG = np.random.default_rng(0)
 
@@ -60,7 +60,7 @@ def _missions_map():
 
 
 def _rates():
-    from strandrisk.stats import outcome_table
+    from strandrisk.study.stats import outcome_table
 
     fig = bplots.plot_rates(outcome_table(_results(_missions())))[0].figure
     fig.suptitle("Table I", fontsize=9)

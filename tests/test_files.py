@@ -2,7 +2,7 @@ import os
 
 import pytest
 
-from strandrisk.files import atomic_path, write_bytes_atomic
+from strandrisk.fields.files import atomic_path, write_bytes_atomic
 
 
 def test_atomic_write_replaces_or_leaves_the_old_file_and_no_temporary(tmp_path):

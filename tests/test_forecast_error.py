@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from strandrisk import forecast_error as fe
-from strandrisk.schema import currents_dataset
-from strandrisk.tides import OMEGA_K1, OMEGA_M2
+from strandrisk.fields.schema import currents_dataset
+from strandrisk.ocean import forecast_error as fe
+from strandrisk.ocean.tides import OMEGA_K1, OMEGA_M2
 
 RNG = np.random.default_rng(42)
 N = 200_000

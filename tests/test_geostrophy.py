@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from strandrisk import embedded
-from strandrisk.currents import geostrophic_currents, open_currents
-from strandrisk.geostrophy import GRAVITY_MPS2, OMEGA_RAD_S
-from strandrisk.grid import EARTH_RADIUS_M
-from strandrisk.schema import check_currents
+from strandrisk.fields import embedded
+from strandrisk.fields.currents import geostrophic_currents, open_currents
+from strandrisk.fields.geostrophy import GRAVITY_MPS2, OMEGA_RAD_S
+from strandrisk.fields.grid import EARTH_RADIUS_M
+from strandrisk.fields.schema import check_currents
 
 
 def _ssh(eta, lat, lon, times=None, name="adt", lat_name="latitude", lon_name="longitude"):
@@ -111,7 +111,7 @@ def test_med_extract_provenance_and_currents():
 
 
 def test_med_obstacle_extracts_cover_the_aegean_islands():
-    from strandrisk.bathymetry import load_obstacles
+    from strandrisk.fields.bathymetry import load_obstacles
 
     for name in (embedded.MED_ETOPO_FILE, embedded.MED_ISLAND_FILE):
         ds = xr.open_dataset(embedded._path(name))

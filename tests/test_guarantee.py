@@ -2,7 +2,7 @@
 
 Doering et al. (abstract; Sec. III): applying the HJ-MTR policy closed-loop "guarantees
 safe operation when the currents are known". Here the benchmark's own path
-(`strandrisk.benchmark.fly_mission`: daily replanning on 48-h forecasts, a heading every
+(`strandrisk.study.benchmark.fly_mission`: daily replanning on 48-h forecasts, a heading every
 10 minutes) flies MTR with the truth as its forecast, from starts that the full-horizon
 solve on the truth marks safe and reachable, among analytic obstacle fields: an island
 in a current, a coast the current sets onto, a strait between two islands, a jet
@@ -15,11 +15,11 @@ import pytest
 import xarray as xr
 from scipy import ndimage
 
-from strandrisk import analytic
-from strandrisk import benchmark as bm
-from strandrisk.bathymetry import load_obstacles
-from strandrisk.reachability import solve_mtr
-from strandrisk.sources import DatasetSource, PerfectForecast
+from strandrisk.fields.bathymetry import load_obstacles
+from strandrisk.fields.sources import DatasetSource, PerfectForecast
+from strandrisk.ocean import analytic
+from strandrisk.reach.reachability import solve_mtr
+from strandrisk.study import benchmark as bm
 
 REGION = (-118.0, -115.0, 30.0, 33.0)
 T0 = np.datetime64("2022-01-01T00")

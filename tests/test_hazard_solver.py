@@ -6,9 +6,11 @@ import xarray as xr
 from scipy import ndimage
 from scipy.optimize import minimize_scalar
 
-from strandrisk import analytic, hazard_cost, hazards
-from strandrisk.grid import M_PER_DEG
-from strandrisk.reachability import SolutionController, _mtr_kernel, solve_mtr
+from strandrisk.fields import hazards
+from strandrisk.fields.grid import M_PER_DEG
+from strandrisk.ocean import analytic
+from strandrisk.reach import hazard_cost
+from strandrisk.reach.reachability import SolutionController, _mtr_kernel, solve_mtr
 
 U = 1.0  # m/s: no current here, so the speed only scales time
 RES = 0.025
@@ -76,7 +78,7 @@ def test_refraction_cost_matches_snells_law(still, w):
 
 
 def test_refracted_route_crosses_the_edge_at_the_snell_point(still):
-    from strandrisk.simulation import simulate
+    from strandrisk.sim.simulation import simulate
 
     w = 2.0
     sol = solve_mtr(still, TARGET, u_max_mps=U, hazard=south_half(still), hazard_weight=w)
@@ -122,7 +124,7 @@ def test_uniform_hazard_in_a_time_window_adds_w_times_the_overlap(still):
     ttr0 = plain.ttr_h.values
     ok = np.isfinite(ttr0) & (ttr0 > 0)
     # Away from the edges of the reachable set (2 cells, and arrivals 8 h before t_end:
-    # the value jumps by the budget there, see strandrisk.hazard_cost).
+    # the value jumps by the budget there, see strandrisk.reach.hazard_cost).
     core = np.stack([ndimage.binary_erosion(m, np.ones((5, 5), bool)) for m in ok])
     core &= t_h[:, None, None] + ttr0 <= t_h[-1] - 8.0
     overlap = np.clip(np.minimum(t2, t_h[:, None, None] + ttr0)

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from strandrisk import hazards
-from strandrisk.grid import PAPER_REGION, haversine_km, region_axes
+from strandrisk.fields import hazards
+from strandrisk.fields.grid import PAPER_REGION, haversine_km, region_axes
 
 
 def _brute_distance_km(lines, lon, lat, n=4000):
@@ -172,8 +172,9 @@ def test_dataset_is_the_maximum_of_components_and_exposure_matches_by_hand():
 def test_demo_starts_can_be_kept_to_routes_that_meet_a_hazard():
     """The notebook-07 filter: with a north-south band (lon 0.1..0.3) west of the target,
     only starts in the band or beyond it are kept, none from the target's side."""
-    from strandrisk import analytic, hazard_study
-    from strandrisk.reachability import solve_mtr
+    from strandrisk.ocean import analytic
+    from strandrisk.reach.reachability import solve_mtr
+    from strandrisk.study import hazard_study
 
     t0 = np.datetime64("2022-01-01T00", "ns")
     times = (t0, t0 + np.timedelta64(2, "D"), np.timedelta64(6, "h"))

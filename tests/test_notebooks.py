@@ -8,8 +8,8 @@ import re
 
 import pytest
 
-from strandrisk import pipeline
-from strandrisk.paths import NOTEBOOKS_DIR
+from strandrisk.fields.paths import NOTEBOOKS_DIR
+from strandrisk.repro import pipeline
 
 NOTEBOOKS = pipeline.find_notebooks(NOTEBOOKS_DIR)
 

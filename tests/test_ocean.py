@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from strandrisk import forecast_error as fe
-from strandrisk import ocean as ocean_mod
-from strandrisk import ocean_calibration as oc
+from strandrisk.fields.schema import check_currents
 from strandrisk.ocean import OceanSettings, SyntheticOcean
-from strandrisk.schema import check_currents
-from strandrisk.tides import OMEGA_K1, OMEGA_M2
+from strandrisk.ocean import calibration as oc
+from strandrisk.ocean import forecast_error as fe
+from strandrisk.ocean import synthetic as ocean_mod
+from strandrisk.ocean.tides import OMEGA_K1, OMEGA_M2
 
 BOX = (-124.0, -122.0, 32.0, 34.0)  # open ocean off southern California, some islands
 T0, T1 = np.datetime64("2022-03-01T00"), np.datetime64("2022-03-02T00")
@@ -174,8 +174,8 @@ def test_lazy_hindcast_equals_eager(ocean):
 
 # --- the snapshot's mesoscale part and the error's structure (issue 12) ---------------
 def test_mean_flow_split_adds_up_and_separates_scales(ocean):
-    from strandrisk import mean_flow
-    from strandrisk.embedded import load_cmems_snapshot
+    from strandrisk.fields.embedded import load_cmems_snapshot
+    from strandrisk.ocean import mean_flow
 
     st = ocean._static
     s = ocean.settings
@@ -277,7 +277,7 @@ def test_calibration_rmse_over_leads(ocean):
 @pytest.mark.parametrize("steady", [True, False])
 def test_shifted_field_equals_brute_force_bilinear(steady):
     """mean_flow.shifted (vectorised gathers) against a loop of periodic bilinear reads."""
-    from strandrisk import mean_flow
+    from strandrisk.ocean import mean_flow
 
     rng = np.random.default_rng(0)
     f = rng.standard_normal((30, 50)) + 1j * rng.standard_normal((30, 50))

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import yaml
 
-from strandrisk import pipeline
+from strandrisk.repro import pipeline
 
 
 def _notebook(path: Path, params_src: str | None, body: str) -> None:
@@ -114,8 +114,9 @@ def test_unparseable_parameter_line_refused(project):
 def test_cli_benchmark_refuses_a_store_of_another_preset(tmp_path, capsys):
     import numpy as np
 
-    from strandrisk import benchmark, cli
-    from strandrisk.missions import MissionSettings, missions_dataset
+    from strandrisk import cli
+    from strandrisk.study import benchmark
+    from strandrisk.study.missions import MissionSettings, missions_dataset
 
     row = {"mission": 0, "target_lon": -140.0, "target_lat": 30.0, "target_radius_deg": 0.1,
            "t_start": np.datetime64("2022-03-01T00"), "t_final": np.datetime64("2022-03-03T00"),
@@ -203,9 +204,10 @@ def test_a_busy_kernel_is_still_stopped_and_its_folder_removed(project):
 def test_cli_benchmark_records_hazard_exposure(tmp_path):
     """`strandrisk benchmark --hazard-half-width-km` flies Hazard-MTR and records the
     hours inside each layer; outside the paper's region it refuses in one line."""
-    from strandrisk import benchmark, cli
-    from strandrisk.missions import MissionSettings, missions_dataset
-    from strandrisk.scenario import from_preset
+    from strandrisk import cli
+    from strandrisk.repro.scenario import from_preset
+    from strandrisk.study import benchmark
+    from strandrisk.study.missions import MissionSettings, missions_dataset
 
     # one short mission next to the (approximate) garbage patch's centre, 142W 32N
     row = {"mission": 0, "target_lon": -141.0, "target_lat": 31.5, "target_radius_deg": 0.1,

@@ -22,9 +22,9 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from scipy import ndimage
 
-from strandrisk.grid import EARTH_RADIUS_M, M_PER_DEG
-from strandrisk.reachability import solve_mtr
-from strandrisk.schema import currents_dataset
+from strandrisk.fields.grid import EARTH_RADIUS_M, M_PER_DEG
+from strandrisk.fields.schema import currents_dataset
+from strandrisk.reach.reachability import solve_mtr
 
 U_MAX = 0.1
 RES = 0.025
@@ -187,7 +187,7 @@ def test_no_phantom_target_on_random_obstacles_and_turning_currents(c):
 @given(c=case)
 @example(c=POCKET)
 def test_nobody_arrives_faster_than_thrust_plus_the_fastest_current(c):
-    # Stationary currents (turning ones: `test_nobody_arrives_faster_than_the_bound_in_a_turning_current`).
+    # Stationary currents (turning ones: the test after this one).
     # Open water: a cell and a half, the first-order front is a cell wide (measured at
     # most 1.2 cells over 200 random cases at 2.8 km). Among obstacles: EARLY_CELLS
     # (43 cells before the fix).
@@ -261,7 +261,7 @@ def front_gap_cells(a, b):
     the largest distance from a cell reachable in ``a`` only to the nearest cell
     reachable in ``b``, over the saved times (TTR maps, NaN = unreachable)."""
     gap = 0.0
-    for ra, rb in zip(np.isfinite(a), np.isfinite(b)):
+    for ra, rb in zip(np.isfinite(a), np.isfinite(b), strict=True):
         extra = ra & ~rb
         if extra.any():
             gap = max(gap, ndimage.distance_transform_edt(~rb)[extra].max() if rb.any()

@@ -7,9 +7,10 @@ import pytest
 import xarray as xr
 from scipy import ndimage
 
-from strandrisk import analytic, schemes
-from strandrisk.grid import M_PER_DEG
-from strandrisk.reachability import (
+from strandrisk.fields.grid import M_PER_DEG
+from strandrisk.ocean import analytic
+from strandrisk.reach import schemes
+from strandrisk.reach.reachability import (
     SolutionController,
     SolverSettings,
     _mtr_kernel,
@@ -19,7 +20,7 @@ from strandrisk.reachability import (
     regrid_obstacles,
     solve_mtr,
 )
-from strandrisk.zermelo import zermelo_time_s
+from strandrisk.reach.zermelo import zermelo_time_s
 
 U_MAX = 0.1
 RES = 0.025
@@ -254,7 +255,7 @@ def test_obstacle_and_inescapable_shadow():
 
 
 def test_closed_loop_policy_never_strands_and_keeps_its_promise():
-    from strandrisk.simulation import simulate
+    from strandrisk.sim.simulation import simulate
 
     ds = analytic.highway(0.5, half_width_km=10.0, region=BOX, resolution_deg=RES, times=TIMES)
     obs = obstacle_ds(ds, (0.3, 0.4), (-0.15, 0.0))  # blocks the southern half of the jet
@@ -308,7 +309,7 @@ def test_closed_loop_default_plan_arrives_inside_the_true_disc():
     # plus 3 %. Currents weaker than, equal to and stronger than the thrust; starts one
     # cell outside the disc all round (including where the current is tangent to it)
     # and uniform in the box.
-    from strandrisk.simulation import simulate
+    from strandrisk.sim.simulation import simulate
 
     target = (0.2113, 0.1071, 0.1)
     rng = np.random.default_rng(4)
@@ -354,7 +355,7 @@ def test_map_prediction_misses_shrink_linearly_with_the_spacing():
     # first order like the scheme at a kink. Fixed starts (the closed-loop test's: one
     # 2.78 km cell outside the disc all round, and uniform in the box), flown on the
     # true field with each plan; the arrival is compared with that plan's own map.
-    from strandrisk.simulation import simulate
+    from strandrisk.sim.simulation import simulate
 
     target = (0.2113, 0.1071, 0.1)
     currents = [(-0.06, 0.05), (0.0, -0.09), (0.12, 0.05)]  # 0.8, 0.9, 1.3x the thrust
@@ -613,7 +614,7 @@ def test_windowed_walled_scheme_equals_the_whole_grid_one(case, monkeypatch):
     # Where the unsafe cells fit in the static window the walled scheme runs there only
     # (wall-free elsewhere); the solve must be the whole-grid walled one. The highway's
     # shadow outgrows the window during the solve, so both branches run there.
-    from strandrisk import reachability
+    from strandrisk.reach import reachability
 
     if case == "small_obstacle":
         ds, target = uniform((0.05, 0.02)), (0.2, 0.1, 0.2)
@@ -668,7 +669,7 @@ def test_prepadded_differences_equal_the_per_axis_ones(scheme):
 def test_value_only_solve_equals_the_full_one_and_refuses_to_plan():
     # policy=False skips the slopes (what a TTR map needs, and what hj_reachability
     # computes): the value function and TTR are the very same numbers.
-    from strandrisk.reachability import plan_from_solution
+    from strandrisk.reach.reachability import plan_from_solution
 
     ds = analytic.double_gyre(0.5, epsilon=0.2, region=(-1.0, 1.0, -1.0, 1.0),
                               resolution_deg=0.04, times=(T0, T0 + np.timedelta64(2, "D"),

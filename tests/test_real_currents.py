@@ -4,9 +4,12 @@ one-line refusals, per-duration floater groups, and the products' own folder."""
 import numpy as np
 import pytest
 
-from strandrisk import embedded, forecast_error, pipeline, scenario, stranding
-from strandrisk.currents import geostrophic_currents
-from strandrisk.sources import PersistenceSource
+from strandrisk.fields import embedded
+from strandrisk.fields.currents import geostrophic_currents
+from strandrisk.fields.sources import PersistenceSource
+from strandrisk.ocean import forecast_error
+from strandrisk.repro import pipeline, scenario
+from strandrisk.study import stranding
 
 
 @pytest.fixture(scope="module")
@@ -97,7 +100,7 @@ def test_study_groups_fit_the_period():
 
 
 def test_med_study_groups_on_real_currents(med_source):
-    from strandrisk.bathymetry import load_obstacles
+    from strandrisk.fields.bathymetry import load_obstacles
 
     region = (10.0, 20.0, 33.0, 40.0)
     obstacles = load_obstacles(region, resolution_deg=0.125)
@@ -119,7 +122,7 @@ def test_med_study_groups_on_real_currents(med_source):
 def test_add_obstacles_majority_on_a_half_offset_grid():
     import xarray as xr
 
-    from strandrisk.bathymetry import add_obstacles, distance_map_km
+    from strandrisk.fields.bathymetry import add_obstacles, distance_map_km
 
     lat = lon = np.arange(0.0, 2.01, 0.125)  # obstacle grid: multiples of 1/8
     ob = np.zeros((lat.size, lon.size), bool)
@@ -141,7 +144,7 @@ def test_add_obstacles_majority_on_a_half_offset_grid():
 
 
 def test_med2005_obstacles_sit_on_the_data_cells():
-    from strandrisk.reachability import regrid_obstacles
+    from strandrisk.reach.reachability import regrid_obstacles
 
     cfg = scenario.from_preset("med2005")
     ob = cfg.obstacles()

@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from strandrisk import analytic as an
-from strandrisk import grid
-from strandrisk.schema import OUTCOME_FLAGS, currents_dataset
-from strandrisk.simulation import Floating, simulate
+from strandrisk.fields import grid
+from strandrisk.fields.schema import OUTCOME_FLAGS, currents_dataset
+from strandrisk.ocean import analytic as an
+from strandrisk.sim.simulation import Floating, simulate
 
 DAY = np.timedelta64(1, "D")
 T0 = an.DEFAULT_START
@@ -435,7 +435,7 @@ def test_compacted_two_thread_floater_batches_equal_the_plain_loop():
 
 def test_source_sampled_every_few_hours_from_its_first_time():
     """A window starting off the source's 3-hour grid, right after its first time."""
-    from strandrisk import analytic
+    from strandrisk.ocean import analytic
 
     region = (-1.0, 1.0, -1.0, 1.0)
     times = np.arange(np.datetime64("2022-01-01T00"), np.datetime64("2022-01-03T01"),
@@ -461,7 +461,7 @@ def test_source_sampled_every_few_hours_from_its_first_time():
 
 
 def test_numba_engine_equals_the_jax_engine_on_every_output():
-    # Free floaters through strandrisk.drift against the JAX loop: per-particle starts,
+    # Free floaters through strandrisk.sim.drift against the JAX loop: per-particle starts,
     # an island with a distance map, a target per particle, leaving the region, saved
     # trajectories, windows, two threads. Same events at the same steps; positions to
     # rounding (fast-math reorders it), after days in a time-varying gyre.
@@ -513,8 +513,8 @@ def test_engine_choice_is_checked():
 
 
 def test_compiled_packing_equals_pack_corners():
-    from strandrisk import drift
-    from strandrisk.interpolation import pack_corners
+    from strandrisk.fields.interpolation import pack_corners
+    from strandrisk.sim import drift
 
     rng = np.random.default_rng(2)
     u, v = (rng.standard_normal((3, 7, 5)).astype(np.float32) for _ in range(2))

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from statsmodels.stats.proportion import proportions_ztest
 
-from strandrisk.stats import significance_stars, stranding_z_test, wilson_interval
+from strandrisk.study.stats import significance_stars, stranding_z_test, wilson_interval
 
 
 @pytest.mark.parametrize("kb,nb,k,n", [(54, 1146, 11, 1146), (54, 1146, 56, 1146),

@@ -1,9 +1,9 @@
 import numpy as np
 import xarray as xr
 
-from strandrisk import analytic as an
-from strandrisk import stranding
-from strandrisk.simulation import simulate
+from strandrisk.ocean import analytic as an
+from strandrisk.sim.simulation import simulate
+from strandrisk.study import stranding
 
 T0 = an.DEFAULT_START
 DAY = np.timedelta64(1, "D")
@@ -64,7 +64,7 @@ def test_study_on_a_real_layout_archive_and_its_period(tmp_path):
     import pytest
     from tests.test_currents import write_copernicus
 
-    from strandrisk.currents import FileCurrentSource
+    from strandrisk.fields.currents import FileCurrentSource
 
     lon = np.float32(-10.0) + np.arange(49, dtype=np.float32) / np.float32(12.0)
     lat = np.float32(30.0) + np.arange(25, dtype=np.float32) / np.float32(12.0)

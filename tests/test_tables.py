@@ -2,8 +2,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from strandrisk.stats import PAPER_TABLE_ONE, outcome_table, stranding_z_test
-from strandrisk.tables import write_table_one
+from strandrisk.study.stats import PAPER_TABLE_ONE, outcome_table, stranding_z_test
+from strandrisk.study.tables import write_table_one
 
 
 def _records(rates: dict, n: int, seed: int = 0) -> pd.DataFrame:
@@ -51,7 +51,7 @@ def test_write_table_one(tmp_path):
 
 
 def test_paper_orderings_hold_on_paper_numbers_and_fail_when_swapped():
-    from strandrisk.stats import paper_orderings
+    from strandrisk.study.stats import paper_orderings
 
     t = outcome_table(_records(PAPER_TABLE_ONE, 1146))
     checks = paper_orderings(t)

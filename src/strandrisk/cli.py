@@ -7,11 +7,11 @@ import runpy
 import sys
 from pathlib import Path
 
-from .paths import FIGURES_DIR, ROOT
+from .fields.paths import FIGURES_DIR, ROOT
 
 
 def _reproduce(args) -> int:
-    from .pipeline import PipelineError, run_pipeline
+    from .repro.pipeline import PipelineError, run_pipeline
 
     try:
         manifest = run_pipeline(args.preset, figures_dir=Path(args.figures_dir),
@@ -38,7 +38,7 @@ def _split_data_build(argv):
 
 def _benchmark(args) -> int:
     """``strandrisk benchmark``: missions + closed-loop runs of a preset, resumable."""
-    from .scenario import from_preset
+    from .repro.scenario import from_preset
 
     try:
         df = from_preset(args.preset).run_benchmark(
@@ -53,7 +53,7 @@ def _benchmark(args) -> int:
 
 
 def _env(args) -> int:
-    from .pipeline import environment_report
+    from .repro.pipeline import environment_report
 
     print(environment_report())
     return 0

@@ -7,8 +7,8 @@ import numpy as np
 import pandas as pd
 from matplotlib.patches import Patch
 
-from ..controllers import CONTROLLERS
-from ..grid import PAPER_REGION, Region
+from ..fields.grid import PAPER_REGION, Region
+from ..study.controllers import CONTROLLERS
 from .legends import figure_legend, legend_beside
 
 #: One colour per controller, stable across figures.
@@ -69,7 +69,7 @@ def plot_mission_trajectories(flown: dict, mission: dict, obstacles, *, ax=None,
     for name, (res, *_rest) in flown.items():
         r = res.isel(particle=0)
         outcome = int(r["outcome"])
-        from ..schema import OUTCOME_FLAGS
+        from ..fields.schema import OUTCOME_FLAGS
 
         meaning = {v: k for k, v in OUTCOME_FLAGS.items()}[outcome]
         ax.plot(r["traj_lon"], r["traj_lat"], color=CONTROLLER_COLOURS.get(name, "k"),

@@ -1,7 +1,7 @@
 """Offline region maps: embedded Natural Earth 10m, obstacles, the -150 m contour, distance.
 
 At import, cartopy is pointed at the embedded Natural Earth extract
-(``cartopy.config["pre_existing_data_dir"]``, `strandrisk.embedded.natural_earth_dir`)
+(``cartopy.config["pre_existing_data_dir"]``, `strandrisk.fields.embedded.natural_earth_dir`)
 and every registered cartopy downloader is replaced by one that raises instead of
 going to the network, so a map either draws from ``data/`` or fails fast and says why.
 Only the 10m ``physical`` coastline and land are embedded: draw with `map_axes`
@@ -20,9 +20,9 @@ import numpy as np
 from cartopy.io import Downloader
 from matplotlib.colors import ListedColormap, TwoSlopeNorm
 
-from .. import embedded
-from ..bathymetry import DEFAULT_THRESHOLD_M
-from ..grid import as_region
+from ..fields import embedded
+from ..fields.bathymetry import DEFAULT_THRESHOLD_M
+from ..fields.grid import as_region
 
 PLATE = ccrs.PlateCarree()
 #: Zoom boxes (lon_min, lon_max, lat_min, lat_max) of notebook 02.

@@ -7,8 +7,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from scipy import signal
 
-from ..ocean_calibration import TARGETS
-from ..tides import OMEGA_K1, OMEGA_M2
+from ..ocean.calibration import TARGETS
+from ..ocean.tides import OMEGA_K1, OMEGA_M2
 from .legends import legend_beside
 from .maps import PLATE, map_axes
 

@@ -13,7 +13,7 @@ import xarray as xr
 from matplotlib.colors import ListedColormap
 from matplotlib.patches import Circle
 
-from ..schema import OUTCOME_FLAGS
+from ..fields.schema import OUTCOME_FLAGS
 
 OBSTACLE_COLOUR = "0.35"
 SHADOW_COLOUR = "#d62728"
