@@ -28,7 +28,7 @@ test-slow: setup
 
 # JupyterLab on 127.0.0.1 with a token (printed in the URL), the project's kernel by
 # default. --allow-root only when run as root (a container): Jupyter refuses root
-# without it. LAB_IP/LAB_PORT override the address (README: opening it from a host).
+# without it. LAB_IP/LAB_PORT override the address (docs/cluster-and-jupyterlab.md: opening it from a host).
 LAB_IP   ?= 127.0.0.1
 LAB_PORT ?= 8888
 lab: setup

@@ -250,7 +250,7 @@ def test_missions_and_records_equal_on_a_local_dask_cluster(small_world, tmp_pat
 
 def test_a_cluster_whose_workers_trim_the_heap_is_named_in_a_warning():
     # A user's scheduler with Dask's stock workers: connecting says which are slow, why
-    # and where the README says how to unset it.
+    # and where the docs say how to unset it.
     from dask.distributed import LocalCluster
 
     from strandrisk.study.cluster import dask_client
@@ -258,7 +258,7 @@ def test_a_cluster_whose_workers_trim_the_heap_is_named_in_a_warning():
     with LocalCluster(n_workers=1, threads_per_worker=1, host="127.0.0.1",
                       dashboard_address="127.0.0.1:0") as stock:
         with pytest.warns(RuntimeWarning, match=r"1 worker\(s\) of tcp://127\.0\.0\.1:\d+ "
-                                                r"trim glibc's heap .*README"):
+                                                r"trim glibc's heap .*docs/cluster-and"):
             client = dask_client(stock.scheduler_address)
         client.close()
 

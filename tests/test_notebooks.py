@@ -9,7 +9,7 @@ import re
 import pytest
 
 from strandrisk.fields.paths import NOTEBOOKS_DIR
-from strandrisk.repro import pipeline
+from strandrisk.repro import pipeline, presets
 
 NOTEBOOKS = pipeline.find_notebooks(NOTEBOOKS_DIR)
 
@@ -26,7 +26,7 @@ def test_notebook_is_clean(nb):
 
 def test_presets_match_notebooks():
     for name in ("smoke", "default", "paper", "med2005", "med2005_smoke"):
-        pipeline.plan_runs(pipeline.load_preset(name), NOTEBOOKS)
+        pipeline.plan_runs(presets.load_preset(name), NOTEBOOKS)
 
 
 @pytest.mark.skipif(not NOTEBOOKS, reason="no numbered notebook yet")

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import yaml
 
-from strandrisk.repro import pipeline
+from strandrisk.repro import pipeline, presets
 
 
 def _notebook(path: Path, params_src: str | None, body: str) -> None:
@@ -100,7 +100,7 @@ def test_failing_notebook_named_with_cell_and_later_ones_not_run(project):
 def test_injected_names_cannot_be_preset(project):
     (project / "notebooks" / "presets" / "inj.yaml").write_text("figures_dir: /tmp\n")
     with pytest.raises(ValueError, match="injected by the pipeline"):
-        pipeline.load_preset("inj", project / "notebooks")
+        presets.load_preset("inj", project / "notebooks")
 
 
 def test_unparseable_parameter_line_refused(project):

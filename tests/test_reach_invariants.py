@@ -324,6 +324,6 @@ def test_hazard_hours_never_exceed_the_trip_nor_the_trip_its_cost(c, band, w):
     assert (ttr[ok] <= cost[ok] + 1e-3).all(), np.max(ttr[ok] - cost[ok])
     # A route's cost is at least its travel time, which the bound holds. (At w > 0,
     # ttr_h = cost_h - w x hazard_h inherits w x the transported hours' error: measured
-    # 4.5 cells under the bound at w = 5; README, "Known limits".)
+    # 4.5 cells under the bound at w = 5; docs/known-limits.md.)
     t_route = ttr if w == 0 else cost
     assert np.where(ok, bound_h - t_route, -np.inf).max() <= EARLY_CELLS * cell_h

@@ -8,7 +8,7 @@ from strandrisk.fields import embedded
 from strandrisk.fields.currents import geostrophic_currents
 from strandrisk.fields.sources import PersistenceSource
 from strandrisk.ocean import forecast_error
-from strandrisk.repro import pipeline, scenario
+from strandrisk.repro import pipeline, presets, scenario
 from strandrisk.study import stranding
 
 
@@ -49,8 +49,8 @@ def test_persistence_skill_grows_with_lead(med_source):
 
 
 def test_preset_mixing_regions_is_a_one_line_error():
-    med = pipeline.load_preset("med2005")
-    scenario.check_preset(med, "med2005")  # as shipped: fine
+    med = presets.load_preset("med2005")
+    presets.check_preset(med, "med2005")  # as shipped: fine
     for key, value, match in (
         ("ocean_seed", 0, "key 'ocean_seed' belongs to the synthetic ocean"),
         ("ocean_region", [-160.0, -105.0, 15.0, 40.0], "key 'ocean_region' belongs"),
@@ -60,18 +60,18 @@ def test_preset_mixing_regions_is_a_one_line_error():
         ("hindcast_paths", "hycom/*.nc", "key 'hindcast_paths' sets another current source"),
     ):
         with pytest.raises(ValueError, match=match) as err:
-            scenario.check_preset({**med, key: value}, "med2005")
+            presets.check_preset({**med, key: value}, "med2005")
         assert "\n" not in str(err.value)
     # the other way round: the Mediterranean region on the synthetic ocean
-    default = pipeline.load_preset("default")
+    default = presets.load_preset("default")
     with pytest.raises(ValueError, match="key 'region' .* outside the synthetic ocean"):
-        scenario.check_preset({**default, "region": med["region"]}, "default")
+        presets.check_preset({**default, "region": med["region"]}, "default")
     with pytest.raises(ValueError, match="key 'region' .* is outside"):
         scenario.Scenario(ssh_paths=med["ssh_paths"], region=(-20.0, 0.0, 30.0, 40.0))
 
 
 def test_pipeline_refuses_a_mixed_preset_before_running(tmp_path):
-    text = (pipeline.presets_dir() / "med2005.yaml").read_text() + "ocean_seed: 1\n"
+    text = (presets.presets_dir() / "med2005.yaml").read_text() + "ocean_seed: 1\n"
     bad = tmp_path / "mixed.yaml"
     bad.write_text(text)
     with pytest.raises(ValueError, match="key 'ocean_seed' belongs to the synthetic ocean"):

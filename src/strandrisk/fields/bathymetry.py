@@ -561,6 +561,56 @@ def load_obstacles(region=None, *, resolution_deg: float = PAPER_RESOLUTION_DEG,
     lon, lat = region_axes((r.lon_min - align, r.lon_max - align, r.lat_min - align,
                             r.lat_max - align), resolution_deg)
     lon, lat = lon + align, lat + align
+    # read
+    raw, label, mask_da = _read_elevation(r, elevation, use_islands)
+    lon_p, lat_p, cut = _padded_axes(lon, lat, resolution_deg, align, distance_pad_deg,
+                                     (raw, mask_da))
+    rp = (lon_p[0], lon_p[-1], lat_p[0], lat_p[-1])
+    elev = canonical_elevation(raw, rp, pad_deg=2.0 * resolution_deg + 0.5)
+    key = _cache_key(r, resolution_deg, threshold_m, use_islands, align, rp, elev,
+                     raw if elevation is None else None, mask_da)
+    path = _cache_path(key)
+    if cache and path.exists():
+        ds = _read_cache(path)
+        if ds is not None and ds.attrs.get("cache_key") == key:
+            return ds
+    # coarsen and mask
+    zmax_p = coarsen_max(elev, lon_p, lat_p, resolution_deg)
+    obstacle_p = np.asarray(zmax_p.values > threshold_m)
+    island_p = None
+    if use_islands:
+        island_p = regrid_mask_any(mask_da, lon_p, lat_p, resolution_deg)
+        obstacle_p = obstacle_p | island_p
+    # distance
+    ob_p = xr.DataArray(obstacle_p, coords=zmax_p.coords, dims=zmax_p.dims)
+    dist = distance_map_km(ob_p).isel(cut)
+    ds = _obstacle_dataset(zmax_p, obstacle_p, island_p, dist, cut, lon, lat, lon_p, lat_p)
+    ds.attrs.update({
+        "title": "obstacles (water shallower than threshold, and land) and distance map",
+        "region": list(r), "resolution_deg": float(resolution_deg),
+        "threshold_m": float(threshold_m), "elevation_source": label,
+        "coarsening": zmax_p.attrs["coarsening"],
+        "coarsening_comment": zmax_p.attrs["coarsening_comment"],
+        "islands": int(use_islands),
+        "distance_region": [float(x) for x in rp],
+        "distance_comment": "distance_km counts obstacle cells in distance_region (the "
+                            "region padded by distance_pad_deg where data exist)",
+        "cache_key": key,
+    })
+    if use_islands:
+        ds.attrs["island_source"] = "embedded GLOBE 30 arc-second mask (global-land-mask 1.0.0)"
+    ds["obstacle"].attrs.update({
+        "long_name": f"max elevation > {threshold_m:g} m"
+                     + (" or GLOBE land in cell" if use_islands else ""),
+        "threshold_m": float(threshold_m)})
+    ds.attrs["obstacle_share"] = float(ds["obstacle"].values.mean())
+    if cache:
+        _write_cache(ds, path)
+    return ds
+
+
+def _read_elevation(r, elevation, use_islands):
+    """(elevation DataArray, its source label, the GLOBE island mask or None)."""
     if isinstance(elevation, (str, os.PathLike)):
         elevation = open_elevation(elevation)
     if elevation is None:
@@ -569,19 +619,25 @@ def load_obstacles(region=None, *, resolution_deg: float = PAPER_RESOLUTION_DEG,
     else:
         raw = elevation
         label = _source(elevation)
-    mask_da = embedded.load_island_mask(r) if use_islands else None
+    return raw, label, embedded.load_island_mask(r) if use_islands else None
 
-    # Obstacles just outside the region still count for the distance map: work on the
-    # grid padded by distance_pad_deg, as far as the data (and island mask) reach.
+
+def _padded_axes(lon, lat, resolution_deg, align, distance_pad_deg, arrays):
+    """The region's axes padded by ``distance_pad_deg`` as far as ``arrays`` reach, and
+    the cut (index slices) of the region in them.
+
+    Obstacles just outside the region still count for the distance map, so the grid is
+    padded; the pad uses the same integer multiples of the step as `grid.region_axes`,
+    so the cut is exact.
+    """
     k = int(round(distance_pad_deg / resolution_deg))
-    # Same integer multiples of the step as grid.region_axes, so the cut is exact.
     lon_p = ((round((lon[0] - align) / resolution_deg) + np.arange(-k, lon.size + k))
              * resolution_deg + align)
     lat_p = ((round((lat[0] - align) / resolution_deg) + np.arange(-k, lat.size + k))
              * resolution_deg + align)
     keep_lon = np.ones(lon_p.size, dtype=bool)
     keep_lat = np.ones(lat_p.size, dtype=bool)
-    for da in (raw, mask_da):
+    for da in arrays:
         if da is not None:
             e_lon, e_lat = _extent(da)
             keep_lon &= (lon_p >= e_lon[0] - 1e-9) & (lon_p <= e_lon[1] + 1e-9)
@@ -592,60 +648,37 @@ def load_obstacles(region=None, *, resolution_deg: float = PAPER_RESOLUTION_DEG,
     keep_lat &= (lat_p >= -90.0) & (lat_p <= 90.0)
     j0 = k - int((~keep_lon[:k]).sum())
     i0 = k - int((~keep_lat[:k]).sum())
-    lon_p, lat_p = lon_p[keep_lon], lat_p[keep_lat]
     cut = {LAT: slice(i0, i0 + lat.size), LON: slice(j0, j0 + lon.size)}
-    rp = (lon_p[0], lon_p[-1], lat_p[0], lat_p[-1])
-    elev = canonical_elevation(raw, rp, pad_deg=2.0 * resolution_deg + 0.5)
+    return lon_p[keep_lon], lat_p[keep_lat], cut
 
+
+def _cache_key(r, resolution_deg, threshold_m, use_islands, align, rp, elev, embedded_raw,
+               mask_da) -> str:
+    """The on-disk cache key: every setting and the hashed elevation on the padded grid."""
     h = hashlib.sha256()
     h.update(json.dumps({"v": CACHE_VERSION, "region": list(r), "res": resolution_deg,
                          "thr": float(threshold_m), "islands": use_islands,
                          **({"align": align} if align else {}),
                          "pad": [float(x) for x in rp]}).encode())
-    if elevation is None:
-        h.update(raw.attrs.get("source_member_sha256", "").encode())
+    if embedded_raw is not None:
+        h.update(embedded_raw.attrs.get("source_member_sha256", "").encode())
     _hash_array(h, elev.values)
     _hash_array(h, elev[LAT].values)
     _hash_array(h, elev[LON].values)
     if mask_da is not None:
         h.update(mask_da.attrs.get("source_member_sha256", "").encode())
-    key = h.hexdigest()
-    path = _cache_path(key)
-    if cache and path.exists():
-        ds = _read_cache(path)
-        if ds is not None and ds.attrs.get("cache_key") == key:
-            return ds
+    return h.hexdigest()
 
-    zmax_p = coarsen_max(elev, lon_p, lat_p, resolution_deg)
-    obstacle_p = np.asarray(zmax_p.values > threshold_m)
-    if use_islands:
-        island_p = regrid_mask_any(mask_da, lon_p, lat_p, resolution_deg)
-        obstacle_p = obstacle_p | island_p
-    ob_p = xr.DataArray(obstacle_p, coords=zmax_p.coords, dims=zmax_p.dims)
-    dist = distance_map_km(ob_p).isel(cut)
+
+def _obstacle_dataset(zmax_p, obstacle_p, island_p, dist, cut, lon, lat, lon_p, lat_p):
+    """The region's cut of the padded grid, with the obstacle cells outside it."""
     zmax = zmax_p.isel(cut)
     obstacle = obstacle_p[cut[LAT], cut[LON]]
     data = {"elevation_m": zmax}
-    attrs = {
-        "title": "obstacles (water shallower than threshold, and land) and distance map",
-        "region": list(r), "resolution_deg": float(resolution_deg),
-        "threshold_m": float(threshold_m), "elevation_source": label,
-        "coarsening": zmax.attrs["coarsening"],
-        "coarsening_comment": zmax.attrs["coarsening_comment"],
-        "islands": int(use_islands),
-        "distance_region": [float(x) for x in rp],
-        "distance_comment": "distance_km counts obstacle cells in distance_region (the "
-                            "region padded by distance_pad_deg where data exist)",
-        "cache_key": key,
-    }
-    if use_islands:
-        attrs["island_source"] = "embedded GLOBE 30 arc-second mask (global-land-mask 1.0.0)"
+    if island_p is not None:
         data["island"] = xr.DataArray(island_p[cut[LAT], cut[LON]], coords=zmax.coords,
                                       dims=zmax.dims, attrs={"long_name": "GLOBE land in cell"})
-    ob = xr.DataArray(obstacle, coords=zmax.coords, dims=zmax.dims, name="obstacle",
-                      attrs={"long_name": f"max elevation > {threshold_m:g} m"
-                                          + (" or GLOBE land in cell" if use_islands else ""),
-                             "threshold_m": float(threshold_m)})
+    ob = xr.DataArray(obstacle, coords=zmax.coords, dims=zmax.dims, name="obstacle")
     inner = np.zeros_like(obstacle_p)
     inner[cut[LAT], cut[LON]] = True
     outer = obstacle_p & ~inner
@@ -655,13 +688,10 @@ def load_obstacles(region=None, *, resolution_deg: float = PAPER_RESOLUTION_DEG,
                                         "obstacle cell centres outside the region"})
     data[PAD_LAT] = xr.DataArray(glat_p[outer], dims=(PAD_DIM,),
                                  attrs={"units": "degrees_north"})
-    ds = xr.Dataset({"obstacle": ob, "distance_km": dist, **data}, attrs=attrs)
+    ds = xr.Dataset({"obstacle": ob, "distance_km": dist, **data})
     ds = ds.assign_coords({LAT: lat, LON: lon})
-    ds.attrs["obstacle_share"] = float(obstacle.mean())
     ds[LAT].attrs.update(units="degrees_north", standard_name="latitude")
     ds[LON].attrs.update(units="degrees_east", standard_name="longitude")
-    if cache:
-        _write_cache(ds, path)
     return ds
 
 

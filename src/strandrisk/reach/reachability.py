@@ -78,7 +78,7 @@ rises by up to 1 / sigma x h per cell (~40 h per 1.39 km cell at sigma = 0.01 m/
 a bilinear read of any grid map misses there. They are halved by each doubling of
 ``refine`` (flown: 49 %, 27 %, 11 % of the starts at 2.78, 1.39, 0.69 km; order 1.0,
 tests/test_reachability.py). (At a current equal to the thrust, or twice it, a few
-starts were seen to arrive hours late or be swept past: README, "Known limits".)
+starts were seen to arrive hours late or be swept past: docs/known-limits.md.)
 
 Hamiltonian (robust HJI for a disturbance of bound ``d``, which maximises):
 
@@ -454,48 +454,72 @@ def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_c
     (`step_windowed`; interleaved A/B, min of 20: gyre kernel 0.73-0.85x of the
     whole-grid walled step, TTR within 4e-5 h of it, the same reachable set).
     """
-    f32 = jnp.float32
     t_end = save_t[-1]
     interval = save_t[1] - save_t[0]
     # CFL: sum over axes of max |dH/dp_i| / h_i, bounded over the whole window.
     rate_max = jnp.max((jnp.abs(u) + ueff) * inv_dx + (jnp.abs(v) + ueff) * inv_dy)
     n_sub = jnp.maximum(1, jnp.ceil(interval * rate_max / cfl)).astype(jnp.int32)
-    dtau = interval / n_sub.astype(interval.dtype)
-    a_rk, b_rk, c_rk = (jnp.asarray(x, f32) for x in schemes.TVD_RK[rk_order])
-    ns = save_t.shape[0]
+    kern = _Kernel(
+        u=u, v=v, field_t=field_t, save_t=save_t, inv_dx=inv_dx, inv_dy=inv_dy,
+        target=target, obstacle=obstacle, j_cap=j_cap, j_high=j_high, j_wall=j_wall,
+        ueff=ueff, tgt_geom=tgt_geom, sigma_min=sigma_min, target_slopes=target_slopes,
+        cost_at=hazard_cost.running_cost_at(hazard_rate, hazard_t),  # None: no running cost
+        scheme=scheme, rk_order=rk_order, policy=policy, t_end=t_end, interval=interval,
+        n_sub=n_sub, dtau=interval / n_sub.astype(interval.dtype))
+    out = jax.lax.cond(jnp.any(obstacle), functools.partial(kern.run, True),
+                       functools.partial(kern.run, False), g0)
+    ttr_h, value_h, gxs, gys = out if policy else (*out, None, None)
+    return ttr_h, value_h, gxs, gys, n_sub
 
-    def post(J):  # the hard constraint: the cap in obstacles, nothing above it elsewhere
-        return jnp.where(obstacle, j_cap, jnp.minimum(J, j_cap))
 
-    def currents_at(t):
-        i, w = schemes.time_weights(field_t, t)
-        return (1.0 - w) * u[i] + w * u[i + 1], (1.0 - w) * v[i] + w * v[i + 1]
+class _Kernel:
+    """The stages of `_mtr_kernel`, traced once per compile: the upwind Hamiltonian
+    (`rate`), the obstacle and target masking (`post`, `frozen`), the time step
+    (`step_full`, `step_windowed`, `step`) and the saved outputs (`saved`, `run`).
 
-    phi, n_x, n_y = tgt_geom[0], tgt_geom[1], tgt_geom[2]
+    Every attribute is a traced array or a static setting of the kernel's call.
+    """
 
-    def frozen(J, tau):
+    def __init__(self, **kw):
+        self.__dict__.update(kw)
+        self.k = schemes.HALF_WIDTH[self.scheme]
+        self.win = _window_shape(self.obstacle.shape)
+        self.a_rk, self.b_rk, self.c_rk = (jnp.asarray(x, jnp.float32)
+                                           for x in schemes.TVD_RK[self.rk_order])
+
+    # ------------------------------------------------- obstacle and target masking
+    def post(self, J):
+        """The hard constraint: the cap in obstacles, nothing above it elsewhere."""
+        return jnp.where(self.obstacle, self.j_cap, jnp.minimum(J, self.j_cap))
+
+    def currents_at(self, t):
+        i, w = schemes.time_weights(self.field_t, t)
+        return ((1.0 - w) * self.u[i] + w * self.u[i + 1],
+                (1.0 - w) * self.v[i] + w * self.v[i + 1])
+
+    def frozen(self, J, tau):
         """J with the frozen cells set to their value at ``tau`` (`target_edge.frozen_value`).
 
         With a running cost the sub-cell way in from the edge costs ``1 + w h`` per
         second too: the scheme charges it over the whole cell outside, so the extension
         inside is scaled alike (else every route pays ``w h`` x the sub-cell time twice).
         """
-        t = t_end - tau
-        vx, vy = currents_at(t)
-        ext = target_edge.frozen_value(phi, n_x, n_y, vx, vy, ueff, sigma_min, 0.0)  # s, <= 0
-        lc = cost_at(t)
+        t = self.t_end - tau
+        vx, vy = self.currents_at(t)
+        phi, n_x, n_y = self.tgt_geom[0], self.tgt_geom[1], self.tgt_geom[2]
+        ext = target_edge.frozen_value(phi, n_x, n_y, vx, vy, self.ueff, self.sigma_min,
+                                       0.0)  # s, <= 0
+        lc = self.cost_at(t)
         if lc is not None:
             ext = ext * (1.0 + lc)
-        return jnp.where(target, ext - tau, J)
+        return jnp.where(self.target, ext - tau, J)
 
-    k = schemes.HALF_WIDTH[scheme]
-    win = _window_shape(obstacle.shape)
-    cost_at = hazard_cost.running_cost_at(hazard_rate, hazard_t)  # None: no running cost
-
-    def rate(P, vx, vy, masks, tgt, obs, inv_dx_, lc=None):
+    # ------------------------------------------------------ the upwind Hamiltonian
+    def rate(self, P, vx, vy, masks, tgt, obs, inv_dx_, lc=None):
         """dJ/dtau from the padded J ``P``; ``obs`` None: no obstacle cell in there."""
-        px_m, px_p, qy_m, qy_p = _slopes(P, vx, vy, masks, inv_dx_, inv_dy, ueff, scheme,
-                                         j_wall)
+        ueff = self.ueff
+        px_m, px_p, qy_m, qy_p = _slopes(P, vx, vy, masks, inv_dx_, self.inv_dy, ueff,
+                                         self.scheme, self.j_wall)
         p = 0.5 * (px_m + px_p)
         q = 0.5 * (qy_m + qy_p)
         ham = p * vx + q * vy - ueff * jnp.sqrt(p * p + q * q)
@@ -505,24 +529,52 @@ def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_c
         dj = jnp.where(tgt, -1.0, hazard_cost.with_running_cost(ham + diss, lc))  # l = -1 in T
         return dj if obs is None else jnp.where(obs, 0.0, dj)
 
-    def policy_slopes(P, vx, vy, masks, off, inv_dx_):
+    def policy_slopes(self, P, vx, vy, masks, off):
         """The saved policy slopes: first order (Godunov next to unsafe cells)."""
-        px_m, px_p, qy_m, qy_p = _slopes(P, vx, vy, masks, inv_dx_, inv_dy, ueff, "first",
-                                         j_wall)
+        px_m, px_p, qy_m, qy_p = _slopes(P, vx, vy, masks, self.inv_dx, self.inv_dy,
+                                         self.ueff, "first", self.j_wall)
         return (jnp.where(off, 0.0, _descent_slope(px_m, px_p)),
                 jnp.where(off, 0.0, _descent_slope(qy_m, qy_p)))
 
-    def windowed(r0, c0):
+    # ---------------------------------------------------------------- the time step
+    def _stage_time(self, tau, st):
+        t = self.t_end - (tau + self.c_rk[st] * self.dtau)
+        return self.currents_at(t), self.cost_at(t)  # l = w h outside T
+
+    def step_full(self, J, tau, walled):
+        """One TVD-RK step from tau, the walled scheme (if any) on the whole grid."""
+        base = J
+        masks = None
+        if walled:
+            # The unsafe set of the step's start, grown by one cell: within one step
+            # (CFL < 1) the cap moves less than a cell, so this covers every stage,
+            # and the masks are built once per step instead of once per stage
+            # (interleaved A/B, min of 15: gyre kernel 0.86x; TTR within 1.5e-5 h of
+            # the per-stage masks, the same reachable set).
+            masks = _wall_masks(self.obstacle | (J > self.j_wall), self.k, 1)
+        for st in range(self.rk_order):
+            (vx, vy), lc = self._stage_time(tau, st)
+            dj = self.rate(_padded(J, self.k), vx, vy, masks, self.target,
+                           self.obstacle if walled else None, self.inv_dx, lc)
+            # The convex combination of two constrained fields is constrained: no
+            # second post (a ``minimum`` after it splits XLA's fusion, 2-10x slower).
+            J = self.a_rk[st] * base + self.b_rk[st] * self.post(J + self.dtau * dj)
+        return J
+
+    def _window_slicers(self, r0, c0):
         """Slicers of the window at (r0, c0): the field, its padded copy, inv_dx."""
+        win = self.win
+
         def cut(x):
             return jax.lax.dynamic_slice(x, (r0, c0), win)
 
         def cut_padded(P, kk):
             return jax.lax.dynamic_slice(P, (r0, c0), (win[0] + 2 * kk, win[1] + 2 * kk))
 
-        return cut, cut_padded, jax.lax.dynamic_slice(inv_dx, (r0, 0), (win[0], 1))
+        return cut, cut_padded, jax.lax.dynamic_slice(self.inv_dx, (r0, 0), (win[0], 1))
 
-    def paste(full, part, r0, c0, fits):
+    @staticmethod
+    def _paste(full, part, r0, c0, fits):
         """``full`` with ``part`` written at (r0, c0); ``fits`` (traced) is True here.
 
         The ``cond`` is a fusion boundary: with a plain ``dynamic_update_slice`` XLA
@@ -533,112 +585,91 @@ def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_c
         return jax.lax.cond(fits, lambda f, p: jax.lax.dynamic_update_slice(f, p, (r0, c0)),
                             lambda f, p: f, full, part)
 
-    def solve(walled):
-        def step_full(J, tau):
-            """One TVD-RK step from tau, the walled scheme (if any) on the whole grid."""
-            base = J
-            masks = None
-            if walled:
-                # The unsafe set of the step's start, grown by one cell: within one step
-                # (CFL < 1) the cap moves less than a cell, so this covers every stage,
-                # and the masks are built once per step instead of once per stage
-                # (interleaved A/B, min of 15: gyre kernel 0.86x; TTR within 1.5e-5 h of
-                # the per-stage masks, the same reachable set).
-                masks = _wall_masks(obstacle | (J > j_wall), k, 1)
-            for st in range(rk_order):
-                vx, vy = currents_at(t_end - (tau + c_rk[st] * dtau))
-                lc = cost_at(t_end - (tau + c_rk[st] * dtau))  # l = w h outside T
-                dj = rate(_padded(J, k), vx, vy, masks, target, obstacle if walled else None,
-                          inv_dx, lc)
-                # The convex combination of two constrained fields is constrained: no
-                # second post (a ``minimum`` after it splits XLA's fusion, 2-10x slower).
-                J = a_rk[st] * base + b_rk[st] * post(J + dtau * dj)
-            return J
+    def step_windowed(self, J, tau, r0, c0, fits):
+        """`step_full`'s walled step with the walled scheme confined to the window.
 
-        def step_windowed(J, tau, r0, c0, fits):
-            """`step_full`'s walled step with the walled scheme confined to the window.
+        Every unsafe cell lies ``k + 2`` cells inside the window (`_window_start`):
+        the cells whose masks are set (within ``k + 1`` of the grown unsafe set) are
+        inside it, and the wall-free scheme outside reads no unsafe value during the
+        step. The window's results replace the wall-free ones there after every
+        stage. (Running the whole step on the window plus a ``3 k`` ring and pasting
+        once per step measured no faster: 0.75-0.90x against 0.73-0.85x.)
+        """
+        k, a_rk, b_rk, j_cap = self.k, self.a_rk, self.b_rk, self.j_cap
+        cut, cut_padded, inv_dx_w = self._window_slicers(r0, c0)
+        base, base_w = J, cut(J)
+        obs_w, tgt_w = cut(self.obstacle), cut(self.target)
+        masks = _wall_masks(cut(self.obstacle | (J > self.j_wall)), k, 1)
+        for st in range(self.rk_order):
+            (vx, vy), lc = self._stage_time(tau, st)
+            P = _padded(J, k)
+            dj = self.rate(P, vx, vy, None, self.target, None, self.inv_dx, lc)
+            dj_w = self.rate(cut_padded(P, k), cut(vx), cut(vy), masks, tgt_w, obs_w,
+                             inv_dx_w, hazard_cost.cut_cost(cut, lc))
+            J_w = a_rk[st] * base_w + b_rk[st] * jnp.where(
+                obs_w, j_cap, jnp.minimum(cut(J) + self.dtau * dj_w, j_cap))
+            J = a_rk[st] * base + b_rk[st] * self.post(J + self.dtau * dj)
+            J = self._paste(J, J_w, r0, c0, fits)
+        return J
 
-            Every unsafe cell lies ``k + 2`` cells inside the window (`_window_start`):
-            the cells whose masks are set (within ``k + 1`` of the grown unsafe set) are
-            inside it, and the wall-free scheme outside reads no unsafe value during the
-            step. The window's results replace the wall-free ones there after every
-            stage. (Running the whole step on the window plus a ``3 k`` ring and pasting
-            once per step measured no faster: 0.75-0.90x against 0.73-0.85x.)
-            """
-            cut, cut_padded, inv_dx_w = windowed(r0, c0)
-            base, base_w = J, cut(J)
-            obs_w, tgt_w = cut(obstacle), cut(target)
-            masks = _wall_masks(cut(obstacle | (J > j_wall)), k, 1)
-            for st in range(rk_order):
-                vx, vy = currents_at(t_end - (tau + c_rk[st] * dtau))
-                lc = cost_at(t_end - (tau + c_rk[st] * dtau))  # l = w h outside T
-                P = _padded(J, k)
-                dj = rate(P, vx, vy, None, target, None, inv_dx, lc)
-                dj_w = rate(cut_padded(P, k), cut(vx), cut(vy), masks, tgt_w, obs_w, inv_dx_w,
-                            hazard_cost.cut_cost(cut, lc))
-                J_w = a_rk[st] * base_w + b_rk[st] * jnp.where(
-                    obs_w, j_cap, jnp.minimum(cut(J) + dtau * dj_w, j_cap))
-                J = a_rk[st] * base + b_rk[st] * post(J + dtau * dj)
-                J = paste(J, J_w, r0, c0, fits)
-            return J
+    def step(self, J, tau, walled):
+        """One TVD-RK step from tau (windowed where the unsafe cells fit, see above).
 
-        def step(J, tau):
-            """One TVD-RK step from tau (windowed where the unsafe cells fit, see above).
+        Inside the target the stages integrate ``l = -1``; the step then resets the
+        frozen cells to their value at ``tau + dtau`` (which moves with the currents
+        at the target, `target_edge.frozen_value`).
+        """
+        if not walled or self.win is None:
+            return self.frozen(self.step_full(J, tau, walled), tau + self.dtau)
+        r0, c0, fits = _window_start(self.obstacle | (J > self.j_wall), self.win, self.k + 2)
+        return self.frozen(
+            jax.lax.cond(fits, lambda J: self.step_windowed(J, tau, r0, c0, fits),
+                         lambda J: self.step_full(J, tau, walled), J), tau + self.dtau)
 
-            Inside the target the stages integrate ``l = -1``; the step then resets the
-            frozen cells to their value at ``tau + dtau`` (which moves with the currents
-            at the target, `target_edge.frozen_value`).
-            """
-            if not walled or win is None:
-                return frozen(step_full(J, tau), tau + dtau)
-            r0, c0, fits = _window_start(obstacle | (J > j_wall), win, k + 2)
-            return frozen(jax.lax.cond(fits, lambda J: step_windowed(J, tau, r0, c0, fits),
-                                       lambda J: step_full(J, tau), J), tau + dtau)
+    # ------------------------------------------------------------- saved outputs
+    def saved(self, J, j, walled):
+        """Saved time ``j``: D* = t_end + J* - t where J* <= 0 (paper), NaN elsewhere.
 
-        def saved(J, j):
-            """Saved time ``j``: D* = t_end + J* - t where J* <= 0 (paper), NaN elsewhere.
+        J* in hours (+inf where unsafe) and the policy slopes beside it: first-order
+        one-sided slopes (Godunov next to unsafe cells, as in the scheme) through
+        `_descent_slope`. (The scheme's WENO slopes here cost as much as a stage.)
+        """
+        vx, vy = self.currents_at(self.save_t[j])
+        unsafe = self.obstacle | (J > self.j_high)
+        off = unsafe | (self.target & ~self.target_slopes)
+        # The walled policy slopes cost ~25 % of the gyre+obstacle kernel; a window
+        # here as in `step_windowed` (wall-free slopes on the grid, pasted over by
+        # the window's) measured slower still, 1.06-1.07x: the copies and ``cond``
+        # cost more than the first-order Godunov slopes they save.
+        ttr = self.t_end + J - self.save_t[j]
+        ttr_h = jnp.where((J <= 0) & ~unsafe, jnp.maximum(ttr, 0.0) / 3600.0, jnp.nan)
+        value_h = jnp.where(unsafe, jnp.inf, J / 3600.0)
+        if not self.policy:
+            return ttr_h, value_h
+        masks = _wall_masks(self.obstacle | (J > self.j_wall), 1, 0) if walled else None
+        gx, gy = self.policy_slopes(_padded(J, 1), vx, vy, masks, off)
+        return ttr_h, value_h, gx, gy
 
-            J* in hours (+inf where unsafe) and the policy slopes beside it: first-order
-            one-sided slopes (Godunov next to unsafe cells, as in the scheme) through
-            `_descent_slope`. (The scheme's WENO slopes here cost as much as a stage.)
-            """
-            vx, vy = currents_at(save_t[j])
-            unsafe = obstacle | (J > j_high)
-            off = unsafe | (target & ~target_slopes)
-            # The walled policy slopes cost ~25 % of the gyre+obstacle kernel; a window
-            # here as in `step_windowed` (wall-free slopes on the grid, pasted over by
-            # the window's) measured slower still, 1.06-1.07x: the copies and ``cond``
-            # cost more than the first-order Godunov slopes they save.
-            ttr = t_end + J - save_t[j]
-            ttr_h = jnp.where((J <= 0) & ~unsafe, jnp.maximum(ttr, 0.0) / 3600.0, jnp.nan)
-            value_h = jnp.where(unsafe, jnp.inf, J / 3600.0)
-            if not policy:
-                return ttr_h, value_h
-            masks = _wall_masks(obstacle | (J > j_wall), 1, 0) if walled else None
-            gx, gy = policy_slopes(_padded(J, 1), vx, vy, masks, off, inv_dx)
-            return ttr_h, value_h, gx, gy
+    def run(self, walled, g0):
+        """The tube from ``g0`` at t_end back to the first saved time."""
+        ns = self.save_t.shape[0]
 
         def interval_step(J, j):
-            tau0 = (ns - 1 - j).astype(f32) * interval  # saved time j, backward in tau
+            tau0 = (ns - 1 - j).astype(jnp.float32) * self.interval  # saved time j, in tau
 
             def advance(J):
                 return jax.lax.fori_loop(
-                    0, n_sub, lambda i, Jc: step(Jc, tau0 + i.astype(f32) * dtau), J)
+                    0, self.n_sub,
+                    lambda i, Jc: self.step(Jc, tau0 + i.astype(jnp.float32) * self.dtau,
+                                            walled), J)
 
             # Saved time 0 (t_start) needs only its outputs: no step past it.
-            return jax.lax.cond(j > 0, advance, lambda J: J, J), saved(J, j)
+            return jax.lax.cond(j > 0, advance, lambda J: J, J), self.saved(J, j, walled)
 
-        def run(_):
-            # reverse=True: the scan starts at t_end and stacks each output at its index,
-            # so the tube comes out in ascending time with no reversal or concatenation.
-            return jax.lax.scan(interval_step, frozen(post(g0), f32(0.0)), jnp.arange(ns),
-                                reverse=True)[1]
-
-        return run
-
-    out = jax.lax.cond(jnp.any(obstacle), solve(True), solve(False), None)
-    ttr_h, value_h, gxs, gys = out if policy else (*out, None, None)
-    return ttr_h, value_h, gxs, gys, n_sub
+        # reverse=True: the scan starts at t_end and stacks each output at its index,
+        # so the tube comes out in ascending time with no reversal or concatenation.
+        return jax.lax.scan(interval_step, self.frozen(self.post(g0), jnp.float32(0.0)),
+                            jnp.arange(ns), reverse=True)[1]
 
 
 # ---------------------------------------------------------------------- host side
@@ -758,6 +789,54 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
         [0, 1], on a grid that does not cover the box or not covering the horizon.
     """
     s = settings or SolverSettings()
+    t_lon, t_lat, t_r = _checked_inputs(currents, target, u_max_mps, disturbance_mps)
+    w_hazard = hazard_cost.check_weight(hazard, hazard_weight)
+    t0, t1, cur = _window(currents, t_start, t_end)
+    cur = _refined(cur, s.refine)
+    lat = cur[LAT].values.astype(np.float64)
+    lon = cur[LON].values.astype(np.float64)
+    hz = None if hazard is None else hazard_cost.solver_hazard(hazard, lat, lon, t0, t1)
+    p = _setup(cur, lat, lon, (t_lon, t_lat, t_r), obstacles, s, t0, t1, u_max_mps,
+               disturbance_mps, w_hazard)
+    # Small inputs go in as numpy float32 (the jit's C++ path transfers them): each
+    # ``jnp.asarray(x, f32)`` / ``jnp.float32(x)`` with a dtype change is an eager
+    # dispatch, ~3 ms per solve for the 13 of them. The large currents go through
+    # ``jnp.asarray`` (no copy on CPU; a numpy argument to the jit is copied, ~0.4 ms).
+    f32 = np.float32
+    ueff = u_max_mps - disturbance_mps
+    ttr_h, value_h, gxs, gys, n_sub = _mtr_kernel(
+        jnp.asarray(p.u), jnp.asarray(p.v),
+        np.asarray(p.field_s, f32), np.asarray(p.save_s, f32), np.asarray(p.inv_dx, f32),
+        f32(p.inv_dy), p.target, p.obstacle, p.g0,
+        f32(p.j_cap), f32(p.j_high), f32(p.j_wall), f32(ueff), f32(s.cfl),
+        p.tgt_geom, f32(s.target_sigma_min * ueff), np.bool_(p.signed),
+        *(() if w_hazard == 0 else (np.float32(w_hazard) * hz[0], hz[1])),
+        scheme=s.scheme, rk_order=s.rk_order, policy=bool(policy) or hz is not None)
+    variables = _solution_variables(p, ttr_h, value_h, gxs, gys, policy, hz, w_hazard, s,
+                                    ueff)
+    return xr.Dataset(
+        {
+            **variables,
+            "obstacle": ((LAT, LON), p.obstacle,
+                         {"long_name": "obstacle cells on the solver grid"}),
+        },
+        coords={TIME: from_seconds(p.save_s, t0), LAT: lat, LON: lon},
+        attrs={
+            "target_lon": t_lon, "target_lat": t_lat, "target_radius_deg": t_r,
+            "u_max_mps": float(u_max_mps), "disturbance_mps": float(disturbance_mps),
+            "obstacles": int(obstacles is not None), "t_end": str(t1),
+            "substeps_per_save": int(n_sub),
+            **({} if hz is None else hazard_cost.hazard_attrs(hazard, w_hazard,
+                                                               p.budget_s)),
+            # (netCDF has no None: the target's kind by name, the margin only if any)
+            "solver_target": "signed_distance" if p.signed else "cells",
+            **{f"solver_{k}": v for k, v in asdict(s).items() if v is not None},
+        },
+    )
+
+
+def _checked_inputs(currents, target, u_max_mps, disturbance_mps):
+    """The target as floats, after the checks that need no grid."""
     # (NaN is checked below on the plain arrays: xarray's isnull costs ~10 ms per solve;
     # ``np.max`` propagates NaN and is ~1.5x faster than ``np.isnan(x).any()``, which
     # allocates a mask of the whole forecast.)
@@ -778,13 +857,36 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
                          f"got {target!r}") from None
     if not t_r > 0:
         raise ValueError(f"solve_mtr: target radius must be > 0, got {t_r}")
-    w_hazard = hazard_cost.check_weight(hazard, hazard_weight)
-    t0, t1, cur = _window(currents, t_start, t_end)
-    cur = _refined(cur, s.refine)
-    lat = cur[LAT].values.astype(np.float64)
-    lon = cur[LON].values.astype(np.float64)
+    return t_lon, t_lat, t_r
+
+
+@dataclass(frozen=True)
+class _Problem:
+    """What the kernel solves: the grid, the frozen and obstacle cells, the terminal and
+    the thresholds, in the arrays `_mtr_kernel` takes.
+    """
+
+    u: np.ndarray
+    v: np.ndarray
+    field_s: np.ndarray
+    save_s: np.ndarray
+    inv_dx: np.ndarray
+    inv_dy: float
+    target: np.ndarray
+    obstacle: np.ndarray
+    g0: np.ndarray
+    tgt_geom: np.ndarray
+    signed: bool
+    j_cap: float
+    j_high: float
+    j_wall: float
+    budget_s: float
+
+
+def _target_cells(lon, lat, target, s):
+    """The frozen cells of the disc, its distance (deg) and the grid's 2-D axes."""
+    t_lon, t_lat, t_r = target
     dlon, dlat = axis_step(lon, name=LON), axis_step(lat, name=LAT)
-    hz = None if hazard is None else hazard_cost.solver_hazard(hazard, lat, lon, t0, t1)
     if not (lon[0] <= t_lon <= lon[-1] and lat[0] <= t_lat <= lat[-1]):
         raise ValueError(f"solve_mtr: target ({t_lon}, {t_lat}) is outside the box "
                          f"lon {lon[0]}..{lon[-1]}, lat {lat[0]}..{lat[-1]}")
@@ -795,26 +897,37 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
     # more frozen value next to the cells outside, whose leak through the scheme's
     # dissipation is what limits the reachable set where the current leaves the disc.)
     h = min(dlon, dlat)
-    signed = s.target_margin_cells is None
-    margin = 0.0 if signed else s.target_margin_cells
+    margin = 0.0 if s.target_margin_cells is None else s.target_margin_cells
     target_mask = dist_deg <= t_r + (margin - 1e-6) * h
     if not target_mask.any():
         raise ValueError(f"solve_mtr: target radius {t_r} deg holds no cell centre of the "
                          f"{dlon:g} x {dlat:g} deg grid; refine the grid")
-    if obstacles is not None:
-        obstacle = regrid_obstacles(obstacles, lat, lon)
-        # "Inside an obstacle" is judged on the obstacle data itself: the regridded mask
-        # grows obstacles by up to a solver cell, so on a grid coarser than the data (e.g.
-        # HYCOM's 0.08 x 0.04 deg) the solver cell of a target just off the coast is
-        # blocked although the target is in free water. Then only its free cells count.
-        ob = obstacles_dataset(obstacles, "solve_mtr")["obstacle"]
-        centre = bool(ob.sel({LON: t_lon, LAT: t_lat}, method="nearest"))
-        if centre or obstacle[target_mask].all():
-            raise ValueError(f"solve_mtr: target ({t_lon}, {t_lat}) lies inside an obstacle")
-        target_mask &= ~obstacle
-    else:
-        obstacle = np.zeros_like(target_mask)
+    return target_mask, dist_deg, LON2, LAT2, dlon, dlat
 
+
+def _obstacle_cells(obstacles, lat, lon, target_mask, t_lon, t_lat):
+    """The obstacle mask on the solver grid, and the frozen cells free of it."""
+    if obstacles is None:
+        return np.zeros_like(target_mask), target_mask
+    obstacle = regrid_obstacles(obstacles, lat, lon)
+    # "Inside an obstacle" is judged on the obstacle data itself: the regridded mask
+    # grows obstacles by up to a solver cell, so on a grid coarser than the data (e.g.
+    # HYCOM's 0.08 x 0.04 deg) the solver cell of a target just off the coast is
+    # blocked although the target is in free water. Then only its free cells count.
+    ob = obstacles_dataset(obstacles, "solve_mtr")["obstacle"]
+    centre = bool(ob.sel({LON: t_lon, LAT: t_lat}, method="nearest"))
+    if centre or obstacle[target_mask].all():
+        raise ValueError(f"solve_mtr: target ({t_lon}, {t_lat}) lies inside an obstacle")
+    return obstacle, target_mask & ~obstacle
+
+
+def _setup(cur, lat, lon, target, obstacles, s, t0, t1, u_max_mps, disturbance_mps,
+           w_hazard) -> _Problem:
+    """The cells, the terminal cost and the thresholds of one solve."""
+    t_lon, t_lat, t_r = target
+    target_mask, dist_deg, LON2, LAT2, dlon, dlat = _target_cells(lon, lat, target, s)
+    obstacle, target_mask = _obstacle_cells(obstacles, lat, lon, target_mask, t_lon, t_lat)
+    signed = s.target_margin_cells is None
     span_s = float(to_seconds(t1, t0))
     n_save = int(np.ceil(span_s / s.save_dt_s - 1e-9)) + 1
     save_s = np.linspace(0.0, span_s, max(n_save, 2))
@@ -846,7 +959,8 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
     else:  # the staircase: frozen at D* = 0 (phi = 0), no slopes inside
         tgt_geom = np.zeros((3, *target_mask.shape), np.float32)
     budget_s = w_hazard * span_s  # hazard: J <= budget is the reachable set (hazard_cost)
-    g0 = hazard_cost.raise_terminal(g0, target_mask, budget_s, (dist_deg - t_r) / (RAMP * h))
+    g0 = hazard_cost.raise_terminal(g0, target_mask, budget_s,
+                                    (dist_deg - t_r) / (RAMP * min(dlon, dlat)))
     # The obstacle cap, and the threshold above every obstacle-free value (J <= max g0).
     j_cap = float(2.0 * g0.max() + span_s + 3600.0)
     j_high = float(g0.max() + 0.25 * (j_cap - g0.max()))
@@ -857,20 +971,15 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
     # stencils across such a ridge gave a two-cell corridor between two shoals' shadows
     # a steep false slope and a phantom target (issue 20).
     j_wall = min(j_high, g0_plain_max + 3600.0 + budget_s)
+    return _Problem(u=u_arr, v=v_arr, field_s=field_s, save_s=save_s, inv_dx=inv_dx,
+                    inv_dy=inv_dy, target=target_mask, obstacle=obstacle, g0=g0,
+                    tgt_geom=tgt_geom, signed=signed, j_cap=j_cap, j_high=j_high,
+                    j_wall=j_wall, budget_s=budget_s)
 
-    # Small inputs go in as numpy float32 (the jit's C++ path transfers them): each
-    # ``jnp.asarray(x, f32)`` / ``jnp.float32(x)`` with a dtype change is an eager
-    # dispatch, ~3 ms per solve for the 13 of them. The large currents go through
-    # ``jnp.asarray`` (no copy on CPU; a numpy argument to the jit is copied, ~0.4 ms).
-    f32 = np.float32
-    ttr_h, value_h, gxs, gys, n_sub = _mtr_kernel(
-        jnp.asarray(u_arr), jnp.asarray(v_arr),
-        np.asarray(field_s, f32), np.asarray(save_s, f32), np.asarray(inv_dx, f32),
-        f32(inv_dy), target_mask, obstacle, g0,
-        f32(j_cap), f32(j_high), f32(j_wall), f32(u_max_mps - disturbance_mps), f32(s.cfl),
-        tgt_geom, f32(s.target_sigma_min * (u_max_mps - disturbance_mps)), np.bool_(signed),
-        *(() if w_hazard == 0 else (np.float32(w_hazard) * hz[0], hz[1])),
-        scheme=s.scheme, rk_order=s.rk_order, policy=bool(policy) or hz is not None)
+
+def _solution_variables(p: _Problem, ttr_h, value_h, gxs, gys, policy, hz, w_hazard, s,
+                        ueff) -> dict:
+    """The kernel's outputs as the solution's variables (and the hazard solve's)."""
     dims = (TIME, LAT, LON)
     variables = {
         "ttr_h": (dims, np.asarray(ttr_h),
@@ -881,34 +990,17 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
     }
     if hz is not None:  # cost_h, hazard_h and the cost-optimal route's ttr_h
         variables.update(hazard_cost.hazard_variables(
-            ttr_h, value_h, gxs, gys, weight=w_hazard, budget_s=budget_s, u=u_arr, v=v_arr,
-            field_s=field_s, save_s=save_s, inv_dx=inv_dx, inv_dy=inv_dy,
-            target=target_mask, hazard_h_in=hz[0], hazard_t=hz[1],
-            ueff=u_max_mps - disturbance_mps, cfl=s.cfl, dims=dims, tgt_geom=tgt_geom,
-            sigma_min=s.target_sigma_min * (u_max_mps - disturbance_mps)))
+            ttr_h, value_h, gxs, gys, weight=w_hazard, budget_s=p.budget_s, u=p.u, v=p.v,
+            field_s=p.field_s, save_s=p.save_s, inv_dx=p.inv_dx, inv_dy=p.inv_dy,
+            target=p.target, hazard_h_in=hz[0], hazard_t=hz[1],
+            ueff=ueff, cfl=s.cfl, dims=dims, tgt_geom=p.tgt_geom,
+            sigma_min=s.target_sigma_min * ueff))
     if policy:
         variables["dvalue_dx"] = (dims, np.asarray(gxs), {
             "units": "s m-1", "long_name": "eastward slope of J* for the policy"})
         variables["dvalue_dy"] = (dims, np.asarray(gys), {
             "units": "s m-1", "long_name": "northward slope of J* for the policy"})
-    ds = xr.Dataset(
-        {
-            **variables,
-            "obstacle": ((LAT, LON), obstacle, {"long_name": "obstacle cells on the solver grid"}),
-        },
-        coords={TIME: from_seconds(save_s, t0), LAT: lat, LON: lon},
-        attrs={
-            "target_lon": t_lon, "target_lat": t_lat, "target_radius_deg": t_r,
-            "u_max_mps": float(u_max_mps), "disturbance_mps": float(disturbance_mps),
-            "obstacles": int(obstacles is not None), "t_end": str(t1),
-            "substeps_per_save": int(n_sub),
-            **({} if hz is None else hazard_cost.hazard_attrs(hazard, w_hazard, budget_s)),
-            # (netCDF has no None: the target's kind by name, the margin only if any)
-            "solver_target": "signed_distance" if signed else "cells",
-            **{f"solver_{k}": v for k, v in asdict(s).items() if v is not None},
-        },
-    )
-    return ds
+    return variables
 
 
 def backward_reachable_tube(ds: xr.Dataset) -> xr.DataArray:

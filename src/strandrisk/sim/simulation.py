@@ -603,6 +603,16 @@ def simulate(currents, lon0, lat0, t0, *, duration, dt=DEFAULT_DT,
         ``dt`` grid or outside the currents' time coverage, ``dt`` not dividing
         ``duration``.
     """
+    _check_options(method, precision, threads, engine, on_obstacle)
+    run = _Run(currents, lon0, lat0, t0, duration=duration, dt=dt, obstacles=obstacles,
+               region=region, target=target, controller=controller, method=method,
+               save_every=save_every, window=window, m_per_deg=m_per_deg,
+               on_obstacle=on_obstacle, precision=precision, threads=threads, engine=engine)
+    run.execute(progress)
+    return run.result()
+
+
+def _check_options(method, precision, threads, engine, on_obstacle) -> None:
     if method not in _METHODS:
         raise ValueError(f"simulate: method must be one of {_METHODS}, got {method!r}")
     if precision not in ("float64", "float32"):
@@ -613,84 +623,113 @@ def simulate(currents, lon0, lat0, t0, *, duration, dt=DEFAULT_DT,
         raise ValueError(f"simulate: engine must be one of {_ENGINES}, got {engine!r}")
     if on_obstacle not in ("raise", "report"):
         raise ValueError(f"simulate: on_obstacle must be 'raise' or 'report', got {on_obstacle!r}")
-    lon0, lat0, t0 = _starts(lon0, lat0, t0)
-    n = lon0.size
-    dt_s, dt_ns, dur_s, dur_ns, t_ref, s0, s1 = _clock(t0, dt, duration)
-    n_total = int(s1.max())
 
-    src, reg = _source(currents, region)
 
-    ctrl, floating, use_numba = _controller(controller, engine, precision)
-    k_save, n_win, n_inner, n_outer = _windowing(ctrl, src, window, save_every, dt_ns)
-    t_end = t_ref + np.timedelta64(n_total * dt_ns, "ns")
-
-    # The field grid (for a source: from its first window).
-    if isinstance(src, _HindcastSource):
-        src.first(t_ref, min(t_end, t_ref + np.timedelta64(n_win * dt_ns, "ns")))
-    g = GridAxes.from_axes(src.lon, src.lat)
-    field_box = _grid.Region(float(src.lon[0]), float(src.lon[-1]),
-                             float(src.lat[0]), float(src.lat[-1]))
-    bad = ~field_box.contains(lon0, lat0)
-    if bad.any():
-        raise ValueError(f"simulate: start position outside the currents' extent "
-                         f"{tuple(round(x, 4) for x in field_box)} for {_which(bad)}")
-    bad = ~reg.contains(lon0, lat0)
-    if bad.any():
-        raise ValueError(f"simulate: start position outside the region {tuple(reg)} "
-                         f"for {_which(bad)}")
-    cov = src.coverage()
-    if cov is not None:
-        bad = (t0 < cov[0]) | (t0 + np.timedelta64(dur_ns, "ns") > cov[1])
-        if bad.any():
-            raise ValueError(f"simulate: run [t0, t0 + duration] outside the currents' time "
-                             f"coverage {cov[0]} .. {cov[1]} for {_which(bad)}")
-
-    obs_vals, og, has_dist = _obstacle_arrays(obstacles)
-    start_ov = nearest_cell_np(obs_vals, og, lon0, lat0, fill=(0.0, np.inf))
-    on_obs = start_ov[:, 0] > 0.5
-    if on_obs.any() and on_obstacle == "raise":
-        raise ValueError(f"simulate: start position on an obstacle cell for {_which(on_obs)} "
-                         "(on_obstacle='report' marks them stranded at t0)")
-
+def _target_array(target, n: int) -> np.ndarray:
+    """(3, n) lon, lat, radius of each particle's target; radius -1 without one."""
     if target is None:
         tgt = np.zeros((3, n))
         tgt[2] = -1.0
-    else:
-        if len(target) != 3:
-            raise ValueError(f"simulate: target must be (lon, lat, radius_deg), got {target!r}")
-        tgt = np.stack([np.broadcast_to(np.asarray(x, np.float64), (n,)) for x in target])
+        return tgt
+    if len(target) != 3:
+        raise ValueError(f"simulate: target must be (lon, lat, radius_deg), got {target!r}")
+    return np.stack([np.broadcast_to(np.asarray(x, np.float64), (n,)) for x in target])
 
-    fdt = np.float64 if precision == "float64" else np.float32
-    outcome = np.full(n, _RUNNING, np.int32)
-    end_step = s1.astype(np.int32)
-    # Reported, not simulated: on an obstacle, or already in the target, at t0.
-    hit0 = np.hypot(lon0 - tgt[0], lat0 - tgt[1]) <= tgt[2]
-    outcome[hit0] = OUTCOME_FLAGS["success"]
-    outcome[on_obs] = OUTCOME_FLAGS["stranded"]
-    end_step[outcome != _RUNNING] = s0[outcome != _RUNNING]
-    state = dict(
-        lon=lon0.astype(fdt), lat=lat0.astype(fdt), outcome=outcome, end_step=end_step,
-        min_d=start_ov[:, 1].astype(fdt), near_s=np.zeros(n, fdt),
-        thrust_m=np.zeros(n, fdt), path_m=np.zeros(n, fdt),
-    )
-    n_obs_saved = -(-n_total // k_save) + 1 if k_save else 0
-    traj = None
-    if k_save:
-        traj = np.full((2, n_obs_saved, n), np.nan, fdt)
+
+class _Run:
+    """One `simulate` call: its clock, fields, particles' state and the window loop.
+
+    ``__init__`` checks the starts against the fields and sets the state up,
+    `execute` runs the windows (reading the next one in a thread while the current one
+    runs, in the numba or the JAX engine) and `result` is the output Dataset.
+    """
+
+    def __init__(self, currents, lon0, lat0, t0, *, duration, dt, obstacles, region, target,
+                 controller, method, save_every, window, m_per_deg, on_obstacle, precision,
+                 threads, engine):
+        self.method, self.m_per_deg, self.precision, self.threads = (method, m_per_deg,
+                                                                      precision, threads)
+        self.lon0, self.lat0, self.t0 = _starts(lon0, lat0, t0)
+        self.n = n = self.lon0.size
+        (self.dt_s, self.dt_ns, self.dur_s, self.dur_ns, self.t_ref, self.s0,
+         self.s1) = _clock(self.t0, dt, duration)
+        self.n_total = int(self.s1.max())
+        self.src, self.reg = _source(currents, region)
+        self.ctrl, self.floating, self.use_numba = _controller(controller, engine, precision)
+        (self.k_save, self.n_win, self.n_inner,
+         self.n_outer) = _windowing(self.ctrl, self.src, window, save_every, self.dt_ns)
+        self._check_starts()
+        self.has_target, self.has_obstacles = target is not None, obstacles is not None
+        self.obs_vals, self.og, self.has_dist = _obstacle_arrays(obstacles)
+        start_ov = nearest_cell_np(self.obs_vals, self.og, self.lon0, self.lat0,
+                                   fill=(0.0, np.inf))
+        on_obs = start_ov[:, 0] > 0.5
+        if on_obs.any() and on_obstacle == "raise":
+            raise ValueError(f"simulate: start position on an obstacle cell for "
+                             f"{_which(on_obs)} (on_obstacle='report' marks them stranded "
+                             "at t0)")
+        self.tgt = _target_array(target, n)
+        self.fdt = fdt = np.float64 if precision == "float64" else np.float32
+        outcome = np.full(n, _RUNNING, np.int32)
+        end_step = self.s1.astype(np.int32)
+        # Reported, not simulated: on an obstacle, or already in the target, at t0.
+        hit0 = np.hypot(self.lon0 - self.tgt[0], self.lat0 - self.tgt[1]) <= self.tgt[2]
+        outcome[hit0] = OUTCOME_FLAGS["success"]
+        outcome[on_obs] = OUTCOME_FLAGS["stranded"]
+        end_step[outcome != _RUNNING] = self.s0[outcome != _RUNNING]
+        self.state = dict(
+            lon=self.lon0.astype(fdt), lat=self.lat0.astype(fdt), outcome=outcome,
+            end_step=end_step, min_d=start_ov[:, 1].astype(fdt), near_s=np.zeros(n, fdt),
+            thrust_m=np.zeros(n, fdt), path_m=np.zeros(n, fdt),
+        )
+        self.traj = self._saved_positions()
+
+    def _check_starts(self) -> None:
+        """Read the field grid (a source's first window) and check every start on it."""
+        src, lon0, lat0, t0 = self.src, self.lon0, self.lat0, self.t0
+        t_end = self.t_ref + np.timedelta64(self.n_total * self.dt_ns, "ns")
+        if isinstance(src, _HindcastSource):
+            src.first(self.t_ref,
+                      min(t_end, self.t_ref + np.timedelta64(self.n_win * self.dt_ns, "ns")))
+        self.g = GridAxes.from_axes(src.lon, src.lat)
+        field_box = _grid.Region(float(src.lon[0]), float(src.lon[-1]),
+                                 float(src.lat[0]), float(src.lat[-1]))
+        bad = ~field_box.contains(lon0, lat0)
+        if bad.any():
+            raise ValueError(f"simulate: start position outside the currents' extent "
+                             f"{tuple(round(x, 4) for x in field_box)} for {_which(bad)}")
+        bad = ~self.reg.contains(lon0, lat0)
+        if bad.any():
+            raise ValueError(f"simulate: start position outside the region {tuple(self.reg)} "
+                             f"for {_which(bad)}")
+        cov = src.coverage()
+        if cov is not None:
+            bad = (t0 < cov[0]) | (t0 + np.timedelta64(self.dur_ns, "ns") > cov[1])
+            if bad.any():
+                raise ValueError(f"simulate: run [t0, t0 + duration] outside the currents' "
+                                 f"time coverage {cov[0]} .. {cov[1]} for {_which(bad)}")
+
+    def _saved_positions(self):
+        """The (2, saved steps, n) trajectory array (None without ``save_every``)."""
+        k_save, s0 = self.k_save, self.s0
+        self.n_obs_saved = -(-self.n_total // k_save) + 1 if k_save else 0
+        if not k_save:
+            return None
+        traj = np.full((2, self.n_obs_saved, self.n), np.nan, self.fdt)
         on_row = s0 % k_save == 0  # a start on a saved step is saved as it is
-        traj[0, s0[on_row] // k_save, np.flatnonzero(on_row)] = lon0[on_row]
-        traj[1, s0[on_row] // k_save, np.flatnonzero(on_row)] = lat0[on_row]
+        traj[0, s0[on_row] // k_save, np.flatnonzero(on_row)] = self.lon0[on_row]
+        traj[1, s0[on_row] // k_save, np.flatnonzero(on_row)] = self.lat0[on_row]
+        return traj
 
-    n_windows = -(-n_total // n_win)
-
-    def load(wi):
+    def load(self, wi):
         """Fields of window ``wi``, packed, with the time index/weight of every step."""
+        n_win, n_total, dt_ns, t_ref = self.n_win, self.n_total, self.dt_ns, self.t_ref
         s_w = wi * n_win
         t_w = t_ref + np.timedelta64(s_w * dt_ns, "ns")
         t_w1 = t_ref + np.timedelta64(min(s_w + n_win, n_total) * dt_ns, "ns")
-        times, u, v = src.window(t_w, t_w1)
+        times, u, v = self.src.window(t_w, t_w1)
         if times.size == 0 or times[0] > t_w or times[-1] < t_w1:
-            need = (s0 < s_w + n_win) & (s1 > s_w)
+            need = (self.s0 < s_w + n_win) & (self.s1 > s_w)
             got = f"{times[0]} .. {times[-1]}" if times.size else "nothing"
             raise ValueError(f"simulate: the currents cover {got}, but {_which(need)} "
                              f"need {t_w} .. {t_w1}")
@@ -701,149 +740,167 @@ def simulate(currents, lon0, lat0, t0, *, duration, dt=DEFAULT_DT,
             u, v = np.concatenate([u, u]), np.concatenate([v, v])
             ft = np.array([ft[0], ft[0] + 1.0])
         # Time index and weight at the start, middle and end of every step.
-        ts = (np.arange(n_win)[:, None] + np.array([0.0, 0.5, 1.0])[None, :]) * dt_s
+        ts = (np.arange(n_win)[:, None] + np.array([0.0, 0.5, 1.0])[None, :]) * self.dt_s
         tk = np.clip(np.searchsorted(ft, ts, side="right") - 1, 0, ft.size - 2)
         tw = np.clip((ts - ft[tk]) / (ft[tk + 1] - ft[tk]), 0.0, 1.0)
         # pack_corners' layout in one compiled pass (10x faster than its numpy).
         f32 = np.float32
         packed = drift.pack_window(np.ascontiguousarray(u, f32), np.ascontiguousarray(v, f32))
-        return (packed.reshape(-1, 16) if use_numba else packed), tk, tw
+        return (packed.reshape(-1, 16) if self.use_numba else packed), tk, tw
 
-    def save_part(part, s_w, new, ys, keep):
-        """Write a batch's new state (and saved positions) back, in place."""
-        for key in _STATE:
-            state[key][part] = np.asarray(new[key])[keep]
-        if k_save:
-            ylon, ylat = (np.asarray(y)[:, keep] for y in ys)
-            steps = s_w + n_inner * np.arange(1, n_outer + 1)
-            rows = steps // k_save
-            ok = steps <= n_total
-            vis = steps[:, None] >= s0[part][None, :]
-            traj[0, rows[ok][:, None], part[None, :]] = np.where(vis, ylon, np.nan)[ok]
-            traj[1, rows[ok][:, None], part[None, :]] = np.where(vis, ylat, np.nan)[ok]
+    def execute(self, progress: bool) -> None:
+        """The window loop: windows some particle's run overlaps, the next one read and
+        packed in a thread while the current one runs.
+        """
+        s0, s1, n_win, state = self.s0, self.s1, self.n_win, self.state
+        todo = [wi for wi in range(-(-self.n_total // n_win))
+                if np.any((s0 < (wi + 1) * n_win) & (s1 > wi * n_win))]
+        pool = ThreadPoolExecutor(max_workers=1)  # reads the next window
+        self.workers = ThreadPoolExecutor(max_workers=1)  # the second half of a batch
+        pending = {todo[0]: pool.submit(self.load, todo[0])} if todo else {}
+        self.cap_t, params = 0, None
+        with jax.enable_x64(self.precision == "float64"):
+            self._constants()
+            for pos, wi in enumerate(tqdm(todo, desc="simulate", unit="window",
+                                          disable=not progress)):
+                s_w = wi * n_win
+                t_w = self.t_ref + np.timedelta64(s_w * self.dt_ns, "ns")
+                job = pending.pop(wi)
+                if pos + 1 < len(todo):
+                    pending[todo[pos + 1]] = pool.submit(self.load, todo[pos + 1])
+                if self.floating:
+                    sel = np.flatnonzero((s0 < s_w + n_win) & (s1 > s_w)
+                                         & (state["outcome"] == _RUNNING))
+                    if sel.size == 0:
+                        continue
+                else:
+                    if (state["outcome"] != _RUNNING).all():
+                        break  # every vessel has stopped: no more plans or steps
+                    sel = np.arange(self.n)
+                if self.ctrl.replan_interval is not None or params is None:
+                    params = self.ctrl.plan(t_w, self.t_ref)
+                try:
+                    packed, tk, tw = job.result()
+                except BaseException:
+                    pool.shutdown(wait=True, cancel_futures=True)
+                    raise
+                if self.use_numba:
+                    self.in_halves(self.numba_part, sel, s_w, packed, tk, tw)
+                else:
+                    self.in_halves(self.jax_part, sel, s_w,
+                                   *self._jax_window(packed, tk, tw, t_w), params)
+        pool.shutdown(wait=True, cancel_futures=True)
+        self.workers.shutdown(wait=True)
 
-    def run_numba_part(part, s_w, packed, tk, tw):
-        """One batch of free floaters through one window in `strandrisk.sim.drift`."""
-        st = {k: state[k][part] for k in _STATE}  # copies (fancy indexing)
-        ys = np.full((2, n_outer, part.size), np.nan) if k_save else np.empty((2, 0, 0))
-        drift.run_floaters(
-            st["lon"], st["lat"], st["outcome"], st["end_step"], st["min_d"], st["near_s"],
-            st["path_m"], s0[part], s1[part], np.ascontiguousarray(tgt[:, part]), s_w, n_win,
-            packed, g_arr, tk, tw, obs_vals, og_arr, region_arr, consts_np,
-            flags_np, method == "rk4", target is not None, obstacles is not None, has_dist,
-            k_save, ys)
-        save_part(part, s_w, st, (ys[0], ys[1]), np.ones(part.size, bool))
+    def _constants(self) -> None:
+        """The grids, region and flags as the engines take them (once per run)."""
+        g, og, fdt = self.g, self.og, self.fdt
+        self.g_arr = np.array([g.lon0, g.dlon, g.nlon, g.lat0, g.dlat, g.nlat], np.float64)
+        self.og_arr = np.array([og.lon0, og.dlon, og.nlon, og.lat0, og.dlat, og.nlat],
+                               np.float64)
+        self.region_arr = np.array(tuple(self.reg), np.float64)
+        self.consts_np = np.array([self.dt_s, self.m_per_deg, NEAR_OBSTACLE_KM], np.float64)
+        self.flags_np = np.array([_RUNNING, OUTCOME_FLAGS["stranded"],
+                                  OUTCOME_FLAGS["success"], OUTCOME_FLAGS["left_region"]],
+                                 np.int64)
+        self.grid_f = jnp.asarray([g.lon0, g.dlon, g.lat0, g.dlat], fdt)
+        self.obs_f = jnp.asarray([og.lon0, og.dlon, og.lat0, og.dlat], fdt)
+        self.obs_j = jnp.asarray(self.obs_vals)
+        self.region_j = jnp.asarray(tuple(self.reg), fdt)
 
-    def in_halves(run, sel, *args):
+    def in_halves(self, run, sel, *args):
         """``run(part, *args)`` on ``sel``; with ``threads=2`` and a large batch of free
         floaters, on two halves in two threads (numba releases the GIL, and XLA's CPU
         gather runs on one core).
         """
-        if floating and threads == 2 and sel.size >= _SPLIT_AT:
+        if self.floating and self.threads == 2 and sel.size >= _SPLIT_AT:
             halves = np.array_split(sel, 2)
-            other = workers.submit(run, halves[1], *args)
+            other = self.workers.submit(run, halves[1], *args)
             run(halves[0], *args)
             other.result()
         else:
             run(sel, *args)
 
-    # Windows some particle's run overlaps; the next one is read and packed in a
-    # thread while the current one runs.
-    todo = [wi for wi in range(n_windows)
-            if np.any((s0 < (wi + 1) * n_win) & (s1 > wi * n_win))]
-    pool = ThreadPoolExecutor(max_workers=1)  # reads the next window
-    workers = ThreadPoolExecutor(max_workers=1)  # runs the second half of a batch
-    pending = {todo[0]: pool.submit(load, todo[0])} if todo else {}
-    cap_t = 0
-    params = None
-    g_arr = np.array([g.lon0, g.dlon, g.nlon, g.lat0, g.dlat, g.nlat], np.float64)
-    og_arr = np.array([og.lon0, og.dlon, og.nlon, og.lat0, og.dlat, og.nlat], np.float64)
-    region_arr = np.array(tuple(reg), np.float64)
-    consts_np = np.array([dt_s, m_per_deg, NEAR_OBSTACLE_KM], np.float64)
-    flags_np = np.array([_RUNNING, OUTCOME_FLAGS["stranded"], OUTCOME_FLAGS["success"],
-                         OUTCOME_FLAGS["left_region"]], np.int64)
-    with jax.enable_x64(precision == "float64"):
-        grid_f = jnp.asarray([g.lon0, g.dlon, g.lat0, g.dlat], fdt)
-        obs_f = jnp.asarray([og.lon0, og.dlon, og.lat0, og.dlat], fdt)
-        obs_j = jnp.asarray(obs_vals)
-        region_j = jnp.asarray(tuple(reg), fdt)
-        for pos, wi in enumerate(tqdm(todo, desc="simulate", unit="window",
-                                      disable=not progress)):
-            s_w = wi * n_win
-            t_w = t_ref + np.timedelta64(s_w * dt_ns, "ns")
-            job = pending.pop(wi)
-            if pos + 1 < len(todo):
-                pending[todo[pos + 1]] = pool.submit(load, todo[pos + 1])
-            if floating:
-                sel = np.flatnonzero((s0 < s_w + n_win) & (s1 > s_w)
-                                     & (state["outcome"] == _RUNNING))
-                if sel.size == 0:
-                    continue
-            else:
-                if (state["outcome"] != _RUNNING).all():
-                    break  # every vessel has stopped: no more plans or steps
-                sel = np.arange(n)
-            if ctrl.replan_interval is not None or params is None:
-                params = ctrl.plan(t_w, t_ref)
-            try:
-                packed, tk, tw = job.result()
-            except BaseException:
-                pool.shutdown(wait=True, cancel_futures=True)
-                raise
-            if use_numba:
-                in_halves(run_numba_part, sel, s_w, packed, tk, tw)
-                continue
-            cap_t = max(cap_t, packed.shape[0])
-            if packed.shape[0] < cap_t:  # fixed shapes: pad with unused copies
-                packed = np.concatenate(
-                    [packed, np.repeat(packed[-1:], cap_t - packed.shape[0], axis=0)])
-            packed_j = jnp.asarray(packed)
-            tk_j = jnp.asarray(tk.reshape(n_outer, n_inner, 3), jnp.int32)
-            tw_j = jnp.asarray(tw.reshape(n_outer, n_inner, 3), fdt)
-            t_w_s = jnp.asarray(float((t_w - t_ref) / np.timedelta64(1, "ns")) / 1e9, fdt)
+    def save_part(self, part, s_w, new, ys, keep):
+        """Write a batch's new state (and saved positions) back, in place."""
+        for key in _STATE:
+            self.state[key][part] = np.asarray(new[key])[keep]
+        if self.k_save:
+            traj, s0 = self.traj, self.s0
+            ylon, ylat = (np.asarray(y)[:, keep] for y in ys)
+            steps = s_w + self.n_inner * np.arange(1, self.n_outer + 1)
+            rows = steps // self.k_save
+            ok = steps <= self.n_total
+            vis = steps[:, None] >= s0[part][None, :]
+            traj[0, rows[ok][:, None], part[None, :]] = np.where(vis, ylon, np.nan)[ok]
+            traj[1, rows[ok][:, None], part[None, :]] = np.where(vis, ylat, np.nan)[ok]
 
-            def run_part(part, s_w=s_w, packed_j=packed_j, tk_j=tk_j, tw_j=tw_j, t_w_s=t_w_s,
-                         params=params):
-                with jax.enable_x64(precision == "float64"):  # the flag is per thread
-                    run_part_x(part, s_w, packed_j, tk_j, tw_j, t_w_s, params)
+    def numba_part(self, part, s_w, packed, tk, tw):
+        """One batch of free floaters through one window in `strandrisk.sim.drift`."""
+        st = {k: self.state[k][part] for k in _STATE}  # copies (fancy indexing)
+        ys = (np.full((2, self.n_outer, part.size), np.nan) if self.k_save
+              else np.empty((2, 0, 0)))
+        drift.run_floaters(
+            st["lon"], st["lat"], st["outcome"], st["end_step"], st["min_d"], st["near_s"],
+            st["path_m"], self.s0[part], self.s1[part],
+            np.ascontiguousarray(self.tgt[:, part]), s_w, self.n_win, packed, self.g_arr, tk,
+            tw, self.obs_vals, self.og_arr, self.region_arr, self.consts_np, self.flags_np,
+            self.method == "rk4", self.has_target, self.has_obstacles, self.has_dist,
+            self.k_save, ys)
+        self.save_part(part, s_w, st, (ys[0], ys[1]), np.ones(part.size, bool))
 
-            def run_part_x(part, s_w, packed_j, tk_j, tw_j, t_w_s, params):
-                nb = _bucket(part.size, n) if floating else n
-                idx = (np.concatenate([part, np.full(nb - part.size, part[0])])
-                       if nb > part.size else part)
-                pad_mask = np.arange(nb) >= part.size
-                s0_b = np.where(pad_mask, 0, s0[idx]).astype(np.int32)
-                s1_b = np.where(pad_mask, 0, s1[idx]).astype(np.int32)
-                st = tuple(jnp.asarray(state[k][idx]) for k in _STATE) + (
-                    jnp.asarray(s0_b), jnp.asarray(s1_b))
-                consts = (jnp.asarray(dt_s, fdt), jnp.asarray(m_per_deg, fdt),
-                          jnp.asarray(float(ctrl.u_max_mps), fdt), t_w_s,
-                          region_j, jnp.asarray(tgt[:, idx], fdt),
-                          jnp.asarray(NEAR_OBSTACLE_KM, fdt))
-                new, ys = _run_window(
-                    st, jnp.asarray(s_w, jnp.int32), packed_j, tk_j, tw_j,
-                    grid_f, obs_j, obs_f, consts, params,
-                    n_outer=n_outer, n_inner=n_inner, method=method,
-                    thrust_fn=None if floating else ctrl.thrust,
-                    save=bool(k_save), grid_n=(g.nlon, g.nlat), obs_n=(og.nlon, og.nlat),
-                    check_target=target is not None, check_obstacles=obstacles is not None,
-                    track_distance=has_dist)
-                save_part(part, s_w, dict(zip(_STATE, new[:8], strict=True)), ys, ~pad_mask)
+    def _jax_window(self, packed, tk, tw, t_w):
+        """A window's fields and step weights as the JAX loop takes them."""
+        self.cap_t = max(self.cap_t, packed.shape[0])
+        if packed.shape[0] < self.cap_t:  # fixed shapes: pad with unused copies
+            packed = np.concatenate(
+                [packed, np.repeat(packed[-1:], self.cap_t - packed.shape[0], axis=0)])
+        shape = (self.n_outer, self.n_inner, 3)
+        t_w_s = float((t_w - self.t_ref) / np.timedelta64(1, "ns")) / 1e9
+        return (jnp.asarray(packed), jnp.asarray(tk.reshape(shape), jnp.int32),
+                jnp.asarray(tw.reshape(shape), self.fdt), jnp.asarray(t_w_s, self.fdt))
 
-            in_halves(run_part, sel)
+    def jax_part(self, part, s_w, packed_j, tk_j, tw_j, t_w_s, params):
+        """One batch (free floaters or every vessel) through one window, in JAX."""
+        with jax.enable_x64(self.precision == "float64"):  # the flag is per thread
+            fdt, s0, s1, n = self.fdt, self.s0, self.s1, self.n
+            nb = _bucket(part.size, n) if self.floating else n
+            idx = (np.concatenate([part, np.full(nb - part.size, part[0])])
+                   if nb > part.size else part)
+            pad_mask = np.arange(nb) >= part.size
+            s0_b = np.where(pad_mask, 0, s0[idx]).astype(np.int32)
+            s1_b = np.where(pad_mask, 0, s1[idx]).astype(np.int32)
+            st = tuple(jnp.asarray(self.state[k][idx]) for k in _STATE) + (
+                jnp.asarray(s0_b), jnp.asarray(s1_b))
+            consts = (jnp.asarray(self.dt_s, fdt), jnp.asarray(self.m_per_deg, fdt),
+                      jnp.asarray(float(self.ctrl.u_max_mps), fdt), t_w_s,
+                      self.region_j, jnp.asarray(self.tgt[:, idx], fdt),
+                      jnp.asarray(NEAR_OBSTACLE_KM, fdt))
+            new, ys = _run_window(
+                st, jnp.asarray(s_w, jnp.int32), packed_j, tk_j, tw_j,
+                self.grid_f, self.obs_j, self.obs_f, consts, params,
+                n_outer=self.n_outer, n_inner=self.n_inner, method=self.method,
+                thrust_fn=None if self.floating else self.ctrl.thrust,
+                save=bool(self.k_save), grid_n=(self.g.nlon, self.g.nlat),
+                obs_n=(self.og.nlon, self.og.nlat), check_target=self.has_target,
+                check_obstacles=self.has_obstacles, track_distance=self.has_dist)
+            self.save_part(part, s_w, dict(zip(_STATE, new[:8], strict=True)), ys, ~pad_mask)
 
-    pool.shutdown(wait=True, cancel_futures=True)
-    workers.shutdown(wait=True)
-    if k_save:  # after its stop a particle stays at its end point
-        rows_step = np.arange(n_obs_saved)[:, None] * k_save
-        after = (rows_step >= state["end_step"][None, :]) & (rows_step >= s0[None, :])
-        traj[0] = np.where(after, state["lon"][None, :], traj[0])
-        traj[1] = np.where(after, state["lat"][None, :], traj[1])
-    return _result(state, lon0, lat0, t0, t_ref, dt_ns, end_step=state["end_step"],
-                   has_dist=has_dist, traj=traj, k_save=k_save, n_obs=n_obs_saved,
-                   attrs=dict(method=method, dt_s=dt_s, duration_s=dur_s, m_per_deg=m_per_deg,
-                              region=list(reg), precision=precision,
-                              controller=type(ctrl).__name__))
+    def result(self) -> xr.Dataset:
+        """The output Dataset; after its stop a particle stays at its end point."""
+        state, traj, k_save = self.state, self.traj, self.k_save
+        if k_save:
+            rows_step = np.arange(self.n_obs_saved)[:, None] * k_save
+            after = (rows_step >= state["end_step"][None, :]) & (rows_step >= self.s0[None, :])
+            traj[0] = np.where(after, state["lon"][None, :], traj[0])
+            traj[1] = np.where(after, state["lat"][None, :], traj[1])
+        return _result(state, self.lon0, self.lat0, self.t0, self.t_ref, self.dt_ns,
+                       end_step=state["end_step"], has_dist=self.has_dist, traj=traj,
+                       k_save=k_save, n_obs=self.n_obs_saved,
+                       attrs=dict(method=self.method, dt_s=self.dt_s, duration_s=self.dur_s,
+                                  m_per_deg=self.m_per_deg, region=list(self.reg),
+                                  precision=self.precision,
+                                  controller=type(self.ctrl).__name__))
 
 
 def _result(state, lon0, lat0, t0, t_ref, dt_ns, *, end_step, has_dist, traj, k_save, n_obs,

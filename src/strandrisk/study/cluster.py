@@ -43,7 +43,8 @@ def dask_client(scheduler: str | None = None, n_workers: int = 0):
             warnings.warn(f"{len(slow)} worker(s) of {scheduler} trim glibc's heap "
                           f"(MALLOC_TRIM_THRESHOLD_ below 1 MiB, Dask's default 65536): HJ "
                           "solves run about 2x slower there; unset it in the workers' Dask "
-                          "config (README: 'The benchmark from a shell, on a cluster')",
+                          "config (docs/cluster-and-jupyterlab.md: 'The benchmark from a "
+                          "shell, on a cluster')",
                           RuntimeWarning, stacklevel=2)
         return client
     return local_client(n_workers) if n_workers else None
