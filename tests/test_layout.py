@@ -59,7 +59,7 @@ def imports(name, path):
 
 def wing(name):
     parts = name.split(".")
-    return parts[1] if len(parts) > 2 or name.endswith(tuple(ALLOWED)) else None
+    return parts[1] if len(parts) > 1 and parts[1] in ALLOWED else None
 
 
 def test_only_cli_and_init_at_the_top_and_the_seven_wings_exist():

@@ -803,7 +803,7 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
     # dispatch, ~3 ms per solve for the 13 of them. The large currents go through
     # ``jnp.asarray`` (no copy on CPU; a numpy argument to the jit is copied, ~0.4 ms).
     f32 = np.float32
-    ueff = u_max_mps - disturbance_mps
+    ueff = p.ueff
     ttr_h, value_h, gxs, gys, n_sub = _mtr_kernel(
         jnp.asarray(p.u), jnp.asarray(p.v),
         np.asarray(p.field_s, f32), np.asarray(p.save_s, f32), np.asarray(p.inv_dx, f32),
@@ -812,8 +812,7 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
         p.tgt_geom, f32(s.target_sigma_min * ueff), np.bool_(p.signed),
         *(() if w_hazard == 0 else (np.float32(w_hazard) * hz[0], hz[1])),
         scheme=s.scheme, rk_order=s.rk_order, policy=bool(policy) or hz is not None)
-    variables = _solution_variables(p, ttr_h, value_h, gxs, gys, policy, hz, w_hazard, s,
-                                    ueff)
+    variables = _solution_variables(p, ttr_h, value_h, gxs, gys, policy, hz, w_hazard, s)
     return xr.Dataset(
         {
             **variables,
@@ -872,6 +871,7 @@ class _Problem:
     save_s: np.ndarray
     inv_dx: np.ndarray
     inv_dy: float
+    ueff: float
     target: np.ndarray
     obstacle: np.ndarray
     g0: np.ndarray
@@ -972,14 +972,15 @@ def _setup(cur, lat, lon, target, obstacles, s, t0, t1, u_max_mps, disturbance_m
     # a steep false slope and a phantom target (issue 20).
     j_wall = min(j_high, g0_plain_max + 3600.0 + budget_s)
     return _Problem(u=u_arr, v=v_arr, field_s=field_s, save_s=save_s, inv_dx=inv_dx,
-                    inv_dy=inv_dy, target=target_mask, obstacle=obstacle, g0=g0,
+                    inv_dy=inv_dy, ueff=ueff, target=target_mask, obstacle=obstacle, g0=g0,
                     tgt_geom=tgt_geom, signed=signed, j_cap=j_cap, j_high=j_high,
                     j_wall=j_wall, budget_s=budget_s)
 
 
-def _solution_variables(p: _Problem, ttr_h, value_h, gxs, gys, policy, hz, w_hazard, s,
-                        ueff) -> dict:
+def _solution_variables(p: _Problem, ttr_h, value_h, gxs, gys, policy, hz, w_hazard,
+                        s) -> dict:
     """The kernel's outputs as the solution's variables (and the hazard solve's)."""
+    ueff = p.ueff
     dims = (TIME, LAT, LON)
     variables = {
         "ttr_h": (dims, np.asarray(ttr_h),
