@@ -218,27 +218,58 @@ def test_the_turning_outflow_edge_arrives_no_faster_than_the_bound():
         assert early <= tol * cell_h, (name, early / cell_h)
 
 
-# Known open (issue 20): in a current that turns over the horizon, the free solve (no
-# obstacles) reaches cells beside the disc early at mid-horizon when the disc lies 2-3
-# cells from the box's corner: TTR 0 in 18 cells 2.6 h from the disc at full speed,
-# 5.1 cells' crossing time under the kinematic bound, at hours 18-31 of 48 -- the same
-# before this session's fixes. hypothesis found it, and cases like it (2.2 cells at
-# (6, 6) with a turn of 1 rad), on some test selections: its derandomized examples
-# depend on the constants of the modules loaded, so the property over random turning
-# currents is not in `make test` until this is fixed (a flaky red would hide it).
-# Strict: a fix turns it red.
+# The second early arrival in a turning current (found by hypothesis): the free solve
+# (no obstacles) reached 18 cells beside the disc at once at hours 18-31 of 48, 5.1
+# cells' crossing time under the kinematic bound, the disc 2-3 cells from the box's
+# corner. Cause: the frozen extension's ``sigma`` read the current at the frozen cell's
+# centre, up to 4 cells inside the disc, where the wave ran the other way than on the
+# edge. Fixed by reading the edge's current (`target_edge.edge_currents`): 0.4 cells.
 TURNING_CORNER = {"speed": 0.5, "heading": 1.0, "wave": 0.75, "k_deg": 0.5,
                   "phase": 0.0078125, "turn": 0.5, "kind": "shoals", "tx": 7, "ty": 6,
                   "seed": 0}
 
 
-@pytest.mark.xfail(strict=True, reason="issue 20: early arrival at mid-horizon beside the "
-                   "box's corner in a turning current (free solve)")
-def test_known_early_arrival_beside_the_corner_in_a_turning_current():
-    ds, target, _, _, free = _solves(TURNING_CORNER)
+def test_the_turning_current_beside_the_corner_arrives_no_faster_than_the_bound():
+    ds, target, _, sol, free = _solves(TURNING_CORNER)
     bound_h, cell_h = kinematic_bound_h(ds, target)
-    t = free.ttr_h.values
-    assert np.where(np.isfinite(t), bound_h - t, -np.inf).max() <= 1.5 * cell_h
+    for name, t, tol in (("obstacles", sol.ttr_h.values, EARLY_CELLS),
+                         ("free", free.ttr_h.values, 1.5)):
+        early = np.where(np.isfinite(t), bound_h - t, -np.inf).max()
+        assert early <= tol * cell_h, (name, early / cell_h)
+
+
+def _turning_cases(n, seed):
+    """``n`` random currents that turn by 0.2-1 rad over the horizon, with obstacles.
+
+    Drawn with numpy, not hypothesis: hypothesis 6.177 derives its derandomized
+    examples from the constants of the modules it has loaded, so the cases changed with
+    the test selection (HypothesisWorks/hypothesis#4627) and a red could not be rerun.
+    """
+    rng = np.random.default_rng(seed)
+    return [{"speed": rng.uniform(0, 1.4), "heading": rng.uniform(0, 2 * np.pi),
+             "wave": rng.uniform(0, 0.8), "k_deg": rng.uniform(0.3, 2.0),
+             "phase": rng.uniform(0, 2 * np.pi),
+             "turn": rng.choice([-1, 1]) * rng.uniform(0.2, 1.0),
+             "kind": str(rng.choice(["shoals", "coast", "channel", "islands"])),
+             "tx": int(rng.integers(6, N - 6)), "ty": int(rng.integers(6, N - 6)),
+             "seed": int(rng.integers(0, 2**31 - 1))} for _ in range(n)]
+
+
+#: Open water in a turning current. Measured over 200 of these cases (seed 0): at most
+#: 2.66 cells, p99 0.46; the worst a front running ahead by numerical diffusion along a
+#: jet's core 15-25 cells from the disc (5.54 and p99 2.78 before the edge's current).
+#: Among obstacles at most 1.84 (2.10 before).
+TURNING_EARLY_CELLS = 3.0
+
+
+@pytest.mark.parametrize("c", _turning_cases(40, seed=2026), ids=lambda c: f"{c['kind']}")
+def test_nobody_arrives_faster_than_the_bound_in_a_turning_current(c):
+    ds, target, mask, sol, free = _solves(c)
+    bound_h, cell_h = kinematic_bound_h(ds, target)
+    for name, t, tol in (("obstacles", sol.ttr_h.values, EARLY_CELLS),
+                         ("free", free.ttr_h.values, TURNING_EARLY_CELLS)):
+        early = np.where(np.isfinite(t), bound_h - t, -np.inf).max()
+        assert early <= tol * cell_h, (name, early / cell_h)
 
 
 @pytest.mark.parametrize("kind", ["shoals", "coast", "channel", "islands"])
@@ -281,20 +312,23 @@ def front_gap_cells(a, b):
 
 
 # Known open (issue 20): obstacles placed only in cells the free tube never reaches
-# still move its front, which they cannot (such a cell lies on no optimal route). The
-# walled scheme is first order beside unsafe cells, the free one WENO5. Measured as the
-# front's position (a TTR difference is a front gap over the front's speed, and
-# ill-conditioned where the front stalls), in a pure 1 deg wave of 0.3 m/s that the
-# grid resolves (the free front within 2 cells of a 2x and a 4x finer grid's): the
-# walled front lies 3 cells ahead (optimistic) in the first case and 11 behind in the
-# second. In shorter waves both fronts lie up to 22 cells from the 4x grid's, along
-# divergence ridges narrower than a cell (a resolution limit). Strict: a fix turns it red.
+# still move its front, which they cannot (such a cell lies on no optimal route).
+# Measured as the front's position (a TTR difference is a front gap over the front's
+# speed, and ill-conditioned where the front stalls), in a pure 1 deg wave of 0.3 m/s
+# that the grid resolves: the walled front lies 3 cells ahead (optimistic) in the first
+# case and 11 behind in the second. Not the scheme's order (first order everywhere: 3
+# ahead, 12 behind). Ahead: one shoal on the box's edge beside the disc's outflow edge,
+# alone, makes 9 cells east of it reachable (its neighbour inland turns inescapable,
+# correctly, and the edge cell between it and the box edge falls by up to 2.6 h).
+# Behind: shoals in cells adjacent to the free tube, whose square the free front
+# crosses although their centre is never reached (keeping obstacles a cell clear of
+# the tube: 1-3.6 cells behind). Strict: a fix turns it red.
 NEVER_IN_REACH = [dict(speed=0.0, heading=0.0, wave=0.3, k_deg=1.0, phase=phase, turn=0.0,
                        kind="shoals", tx=6, ty=6, seed=0) for phase in (4.125, 1.5)]
 
 
 @pytest.mark.xfail(strict=True, reason="issue 20: obstacles outside the free tube still "
-                   "move its front (first-order walled band vs WENO5)")
+                   "move its front (a shoal on the box edge, shoals beside the tube)")
 @pytest.mark.parametrize("c", NEVER_IN_REACH, ids=["ahead", "behind"])
 def test_obstacles_never_in_reach_do_not_move_the_front(c):
     ds = currents(c["speed"], c["heading"], c["wave"], c["k_deg"], c["phase"], c["turn"])
