@@ -57,7 +57,7 @@ def test_preset_mixing_regions_is_a_one_line_error():
         ("region", [-160.0, -105.0, 15.0, 40.0], "key 'region' .* is outside"),
         ("period_start", "2022-01-01", "key 'period_start' 2022-01-01T00:00:00 is outside"),
         ("study_end", "2005-08-01", "key 'study_end' .* is outside"),
-        ("hindcast_paths", "hycom/*.nc", "key 'hindcast_paths' sets another current source"),
+        ("hindcast_paths", "data/*.nc", "key 'hindcast_paths' sets another current source"),
     ):
         with pytest.raises(ValueError, match=match) as err:
             presets.check_preset({**med, key: value}, "med2005")

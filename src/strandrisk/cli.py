@@ -38,9 +38,16 @@ def _split_data_build(argv):
 
 def _benchmark(args) -> int:
     """``strandrisk benchmark``: missions + closed-loop runs of a preset, resumable."""
-    from .repro.scenario import from_preset
+    from .repro.preset_keys import known_controller
+    from .repro.presets import load_preset
 
     try:
+        load_preset(args.preset)  # every key checked before JAX is even imported
+        bad = [c for c in args.controllers or () if not known_controller(c)]
+        if bad:
+            raise ValueError(f"--controllers: names no controller: {bad[0]!r}")
+        from .repro.scenario import from_preset
+
         df = from_preset(args.preset).run_benchmark(
             args.results, controllers=args.controllers, scheduler=args.scheduler,
             workers=args.workers, hazard_half_width_km=args.hazard_half_width_km,

@@ -7,18 +7,45 @@ shallow water), hazard layers (shipping lanes, a garbage patch) and the embedded
 extracts. Imports no other wing.
 """
 
-from .bathymetry import distance_map_km, load_obstacles, sample_free_points
-from .currents import FileCurrentSource, open_currents
-from .geostrophy import geostrophic_currents
-from .grid import PAPER_REGION, PAPER_RESOLUTION_DEG, Region, as_region, haversine_km
-from .hazards import garbage_patch, hazard_dataset, lane_hazard, load_lanes
-from .schema import check_currents, currents_dataset, obstacles_dataset
-from .sources import DatasetSource, PerfectForecast, PersistenceSource
+import importlib
 
-__all__ = [
-    "PAPER_REGION", "PAPER_RESOLUTION_DEG", "DatasetSource", "FileCurrentSource",
-    "PerfectForecast", "PersistenceSource", "Region", "as_region", "check_currents",
-    "currents_dataset", "distance_map_km", "garbage_patch", "geostrophic_currents",
-    "haversine_km", "hazard_dataset", "lane_hazard", "load_lanes", "load_obstacles",
-    "obstacles_dataset", "open_currents", "sample_free_points",
-]
+#: Public name -> the module of this wing that defines it. Imported on first use:
+#: importing the wing (as `strandrisk.fields.paths` does for the command line) loads no xarray, so
+#: the command refuses a bad preset in well under a second.
+_EXPORTS = {
+    "distance_map_km": "bathymetry",
+    "load_obstacles": "bathymetry",
+    "sample_free_points": "bathymetry",
+    "FileCurrentSource": "currents",
+    "open_currents": "currents",
+    "geostrophic_currents": "geostrophy",
+    "PAPER_REGION": "grid",
+    "PAPER_RESOLUTION_DEG": "grid",
+    "Region": "grid",
+    "as_region": "grid",
+    "haversine_km": "grid",
+    "garbage_patch": "hazards",
+    "hazard_dataset": "hazards",
+    "lane_hazard": "hazards",
+    "load_lanes": "hazards",
+    "check_currents": "schema",
+    "currents_dataset": "schema",
+    "obstacles_dataset": "schema",
+    "DatasetSource": "sources",
+    "PerfectForecast": "sources",
+    "PersistenceSource": "sources",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name):
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_EXPORTS))

@@ -34,7 +34,7 @@ from pathlib import Path
 from jupyter_client import AsyncKernelManager
 
 from ..fields.paths import FIGURES_DIR, NOTEBOOKS_DIR, ROOT
-from .presets import check_preset, load_preset
+from .presets import load_preset
 
 NOTEBOOK_RE = re.compile(r"^\d\d_[A-Za-z0-9_]+\.ipynb$")
 #: Keys a preset may give the pipeline itself (not notebooks): a sub-folder of the
@@ -112,6 +112,55 @@ def plan_runs(preset: dict, notebooks: list[Path]) -> list[NotebookRun]:
     if unused:
         raise ValueError(f"preset keys declared by no notebook: {', '.join(unused)}")
     return runs
+
+
+#: What a notebook reads that another one makes: prefix -> ((product under the results
+#: folder, the producer's prefix), ...). ``{preset}`` is the preset's name, ``{version}``
+#: the code version that names a benchmark store (`strandrisk.study.benchmark`).
+NEEDS = {
+    "05": (("missions_{preset}.nc", "04"),),
+    "06": (("benchmark_{preset}_{version}/store.json", "05"),),
+}
+
+
+def check_inputs(runs: list[NotebookRun], notebooks: list[Path], results_dir: Path,
+                 preset: str) -> None:
+    """Refuse a run (``--only``) whose notebook reads a product that no notebook of the
+    run makes and that is not there yet: one line naming the producer and the command.
+    """
+    name = Path(preset).stem
+
+    def missing(prefix, have):
+        """The first product ``prefix`` reads that ``have`` does not make and is absent."""
+        for product, producer in NEEDS.get(prefix, ()):
+            if producer in have:
+                continue
+            if "{version}" in product:
+                from ..study.benchmark import code_version
+
+                product = product.replace("{version}", code_version())
+            path = results_dir / product.format(preset=name)
+            if not path.exists():
+                return path, producer
+        return None
+
+    prefixes = [r.notebook.name[:2] for r in runs]
+    for run in runs:
+        gap = missing(run.notebook.name[:2], prefixes)
+        if gap is None:
+            continue
+        path, producer = gap
+        need, todo = set(prefixes), [producer]
+        while todo:  # the producers' own missing inputs too
+            p = todo.pop()
+            need.add(p)
+            more = missing(p, need)
+            if more:
+                todo.append(more[1])
+        maker = next((n.name for n in notebooks if n.name.startswith(producer)), producer)
+        raise ValueError(f"{run.notebook.name} reads {path}, which {maker} makes and which "
+                         f"is not there; run: strandrisk reproduce --preset {preset} --only "
+                         f"{' '.join(sorted(need))}")
 
 
 def git_commit(root: Path = ROOT) -> str:
@@ -250,15 +299,14 @@ def run_pipeline(preset: str = "default", *, figures_dir: Path = FIGURES_DIR,
     PipelineError
         At the first failing notebook, naming it and the failing cell.
     """
+    values = load_preset(preset, notebooks_dir)  # every key, the data's extent: first
     import papermill
     from tqdm.auto import tqdm
 
-    values = load_preset(preset, notebooks_dir)
     name = Path(preset).stem
     notebooks = find_notebooks(notebooks_dir)
     if not notebooks:
         raise ValueError(f"{notebooks_dir}: no numbered notebooks (NN_name.ipynb)")
-    check_preset(values, str(preset))
     runs = plan_runs(values, notebooks)
     only = only or values.get("notebooks")
     if only:
@@ -273,6 +321,7 @@ def run_pipeline(preset: str = "default", *, figures_dir: Path = FIGURES_DIR,
         figures_dir = figures_dir / prefix
     executed_dir = figures_dir / "notebooks"
     results_dir = figures_dir / "data"
+    check_inputs(runs, notebooks, results_dir, preset)  # before anything is written
     for d in (executed_dir, results_dir):
         d.mkdir(parents=True, exist_ok=True)
     (figures_dir / "ENVIRONMENT.md").write_text(environment_report())

@@ -14,9 +14,8 @@ import yaml
 
 from ..fields.grid import PAPER_REGION, as_region
 from ..fields.paths import NOTEBOOKS_DIR
+from .preset_keys import INJECTED, PresetError, check_keys, check_order
 
-#: Parameters the pipeline injects itself; every notebook may declare them.
-INJECTED = ("figures_dir", "results_dir", "preset")
 #: Preset keys that only the synthetic ocean (the paper's region) uses.
 SYNTHETIC_ONLY_KEYS = ("ocean_seed", "ocean_region", "ocean_n_forecasts",
                        "ocean_n_shelf_forecasts", "ocean_max_speed_days",
@@ -40,19 +39,20 @@ def inside(inner, outer, eps: float = 1e-6) -> bool:
             and inner.lat_min >= outer.lat_min - eps and inner.lat_max <= outer.lat_max + eps)
 
 
-def _ssh_extent(path: Path):
+def _ssh_extent(path: Path, name: str):
     """(region of the cells, first time, last time) of an SSH file, read lazily."""
     import xarray as xr
 
     from ..fields.geostrophy import SSH_NAMES
 
     if not path.is_file():
-        raise ValueError(f"ssh_paths: {path}: no such file")
+        raise PresetError(f"{name}: key 'ssh_paths' names no file: {path}")
     with xr.open_dataset(path) as ds:
         lat = next((ds[n].values for n in ("lat", "latitude") if n in ds.coords), None)
         lon = next((ds[n].values for n in ("lon", "longitude") if n in ds.coords), None)
         if lat is None or lon is None or not any(n in ds for n in SSH_NAMES):
-            raise ValueError(f"ssh_paths: {path}: no sea-surface height on a lat/lon grid")
+            raise PresetError(f"{name}: key 'ssh_paths' {path}: no sea-surface height on a "
+                              "lat/lon grid")
         t = np.atleast_1d(ds["time"].values)
     from ..fields.grid import Region, wrap_lon
 
@@ -64,43 +64,50 @@ def _ssh_extent(path: Path):
 def check_preset(values: dict, name: str = "preset") -> None:
     """Refuse a preset that mixes the regions or leaves its data, in one line.
 
+    Every key's type and range first (`preset_keys.check_keys`; keys it does not know
+    pass here, `load_preset` refuses them), then the data's extent.
+
     With ``ssh_paths`` (real currents) the synthetic ocean's keys
     (`SYNTHETIC_ONLY_KEYS`) and real velocity archives are refused, and ``region`` and
     the periods must lie inside the file; without it, ``region`` must lie inside the
     synthetic ocean's (the paper's) region.
     """
+    from ..fields import paths
+
+    check_keys(values, name, paths.ROOT, unknown_ok=True)
     region = values.get("region")
     ssh = values.get("ssh_paths") or ""
     if ssh:
         mixed = [k for k in SYNTHETIC_ONLY_KEYS if k in values]
         if mixed:
-            raise ValueError(f"{name}: key '{mixed[0]}' belongs to the synthetic ocean of the "
+            raise PresetError(f"{name}: key '{mixed[0]}' belongs to the synthetic ocean of the "
                              f"paper's region, but ssh_paths={ssh!r} sets real currents; "
                              "remove it")
         other = [k for k in FILE_KEYS if values.get(k)]
         if other:
-            raise ValueError(f"{name}: key '{other[0]}' sets another current source, but "
+            raise PresetError(f"{name}: key '{other[0]}' sets another current source, but "
                              f"ssh_paths={ssh!r} sets real currents; give one of them")
-        box, t0, t1 = _ssh_extent(resolve_data_path(ssh))
+        box, t0, t1 = _ssh_extent(resolve_data_path(ssh), name)
         if region is None:
-            raise ValueError(f"{name}: key 'region' is needed with ssh_paths={ssh!r} (the "
+            raise PresetError(f"{name}: key 'region' is needed with ssh_paths={ssh!r} (the "
                              f"file covers {tuple(round(x, 4) for x in box)})")
         r = as_region(region)
         if not inside(r, box):
-            raise ValueError(f"{name}: key 'region' {tuple(r)} is outside {ssh} "
+            raise PresetError(f"{name}: key 'region' {tuple(r)} is outside {ssh} "
                              f"(cells {tuple(round(x, 4) for x in box)})")
         for key in ("period_start", "period_end", "study_start", "study_end"):
             if values.get(key):
                 t = np.datetime64(values[key], "s")
                 if t < t0 or t > t1:
-                    raise ValueError(f"{name}: key '{key}' {t} is outside {ssh} "
+                    raise PresetError(f"{name}: key '{key}' {t} is outside {ssh} "
                                      f"({t0} .. {t1})")
     elif region is not None:
         r = as_region(region)
         if not inside(r, PAPER_REGION):
-            raise ValueError(f"{name}: key 'region' {tuple(r)} is outside the synthetic "
+            raise PresetError(f"{name}: key 'region' {tuple(r)} is outside the synthetic "
                              f"ocean's region {tuple(PAPER_REGION)}; set ssh_paths for "
                              "real currents there")
+    check_order(values, name)
 
 
 
@@ -115,24 +122,45 @@ def available_presets(notebooks_dir: Path = NOTEBOOKS_DIR) -> list[str]:
 
 
 def load_preset(name: str, notebooks_dir: Path = NOTEBOOKS_DIR) -> dict:
-    """Read a preset by name (``smoke``, ``default``, ``paper``) or by path to a YAML file.
+    """Read a preset by name (``smoke``, ``default``, ``paper``) or by path, and check it.
+
+    Every key is checked here (`preset_keys`: type, unit, range, the rules between keys,
+    paths that exist; unknown keys with the nearest known one), then the region and
+    periods against the data (`check_preset`), before any work.
 
     Raises
     ------
-    ValueError
-        Unknown preset name (the valid ones are listed), or a file that is not a mapping.
+    PresetError
+        (a `ValueError`) in one line ``<file>: key '<key>' <what is wrong>``: unknown
+        preset name (the valid ones are listed), broken YAML (line and column), a file
+        that is not a mapping, a bad key.
     """
+    from ..fields import paths
+
     path = Path(name)
     if path.suffix not in (".yaml", ".yml"):
         path = presets_dir(notebooks_dir) / f"{name}.yaml"
     if not path.is_file():
-        raise ValueError(
+        raise PresetError(
             f"unknown preset {name!r}; available: {', '.join(available_presets(notebooks_dir))}"
         )
-    data = yaml.safe_load(path.read_text()) or {}
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+        what = getattr(err, "problem", None) or str(err).splitlines()[0]
+        raise PresetError(f"{path}: not valid YAML: {where}{what}") from None
     if not isinstance(data, dict):
-        raise ValueError(f"{path}: a preset must be a mapping of parameter names to values")
+        raise PresetError(f"{path}: a preset must be a mapping of parameter names to values")
     clash = sorted(set(data) & set(INJECTED))
     if clash:
-        raise ValueError(f"{path}: {clash} are injected by the pipeline and cannot be preset")
+        raise PresetError(f"{path}: key '{clash[0]}' is injected by the pipeline and cannot "
+                          "be preset")
+    # The schema is this project's notebooks'; another folder of notebooks (a user's,
+    # the pipeline's tests) has its unknown keys refused by what they declare
+    # (`pipeline.plan_runs`), its known ones checked here all the same.
+    own = Path(notebooks_dir).resolve() == Path(NOTEBOOKS_DIR).resolve()
+    check_keys(data, str(path), paths.ROOT, unknown_ok=not own)
+    check_preset(data, str(path))
     return data

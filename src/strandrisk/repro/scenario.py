@@ -32,10 +32,12 @@ from pathlib import Path
 
 import numpy as np
 
+from ..fields import paths
 from ..fields.grid import PAPER_REGION, PAPER_RESOLUTION_DEG, as_region
 from ..study.benchmark import BenchmarkSettings
 from ..study.controllers import CONTROLLERS
 from ..study.missions import MissionSettings
+from .preset_keys import check_keys
 from .presets import FILE_KEYS, check_preset, inside, load_preset, resolve_data_path
 
 
@@ -63,9 +65,15 @@ class Scenario:
     def __post_init__(self):
         if self.region is not None:
             object.__setattr__(self, "region", tuple(float(x) for x in self.region))
+        # Every field by the preset schema (`preset_keys`), so that a notebook's
+        # Scenario refuses what `strandrisk benchmark` refuses; then the data's extent.
+        where = f"scenario {self.name}"
+        fields = {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "name"}
+        check_keys({k: v for k, v in fields.items() if v is not None}, where, paths.ROOT,
+                   unknown_ok=True)
         values = {k: getattr(self, k) for k in ("region", "ssh_paths", "period_start",
                                                  "period_end", *FILE_KEYS)}
-        check_preset({k: v for k, v in values.items() if v}, f"scenario {self.name}")
+        check_preset({k: v for k, v in values.items() if v}, where)
 
     @property
     def study_region(self):
@@ -200,8 +208,7 @@ def from_preset(preset: str) -> Scenario:
     """The `Scenario` of a preset (name or YAML path); keys it does not know are ignored
     here (they belong to other notebooks).
     """
-    values = load_preset(preset)
-    check_preset(values, str(preset))
+    values = load_preset(preset)  # every key checked (preset_keys), the data's extent too
     known = {f for f in Scenario.__dataclass_fields__ if f != "name"}
     kwargs = {k: v for k, v in values.items() if k in known}
     for key in ("hindcast_paths", "forecast_dir", "ssh_paths"):  # "": not given
