@@ -196,7 +196,7 @@ def test_map_axes_rejects_plain_axes():
 
     _, ax = plt.subplots()
     with pytest.raises(ValueError, match="GeoAxes"):
-        maps.map_axes(None, ax=ax)
+        maps.map_axes((-121.0, -116.0, 31.0, 35.0), ax=ax)
     plt.close("all")
 
 
@@ -230,3 +230,14 @@ def test_extract_for_picks_the_region():
     # none holds it: the one it overlaps most (the caller refuses what lies outside)
     assert embedded.extract_for("islands", (0, 50, 0, 40)) == embedded.MED_ISLAND_FILE
     assert embedded.extract_for("etopo", (-170, -150, 10, 20)) == embedded.ETOPO_FILE
+
+
+def test_a_map_has_no_default_region():
+    # A hidden default to one case study drew the Mediterranean missions on a map of
+    # the North-East Pacific (issue 24): a map shows the waters of its data.
+    from strandrisk.plotting import maps
+
+    with pytest.raises(ValueError, match="no default region"):
+        maps.map_axes(None)
+    box = maps.data_region([10.0, 12.0], [38.0, 39.0], pad_deg=0.5, within=(0, 11.8, 30, 45))
+    assert tuple(box) == (9.5, 11.8, 37.5, 39.5)

@@ -30,33 +30,29 @@ def test_presets_match_notebooks():
 
 
 @pytest.mark.skipif(not NOTEBOOKS, reason="no numbered notebook yet")
-def test_smoke_pipeline_offline(tmp_path, monkeypatch, capfd):
-    # Networking made impossible: any HTTP(S) client goes to a closed port.
-    for var in ("http_proxy", "https_proxy", "HTTP_PROXY", "HTTPS_PROXY"):
-        monkeypatch.setenv(var, "http://127.0.0.1:9")
-    monkeypatch.setenv("NO_PROXY", "")
-    monkeypatch.setenv("no_proxy", "")
-    manifest = pipeline.run_pipeline("smoke", figures_dir=tmp_path, progress=False)
-    records = json.loads((tmp_path / "manifest.json").read_text())
+def test_smoke_pipeline_offline(smoke_run):
+    # The run (conftest's `smoke_run`, shared with the render tests) had networking made
+    # impossible: any HTTP(S) client went to a closed port.
+    out, printed = smoke_run
+    records = json.loads((out / "manifest.json").read_text())
     made = {r["notebook"] for r in records.values()}
     # every notebook produced at least one figure or table
     assert made == {nb.name for nb in NOTEBOOKS}
-    assert manifest.is_file()
+    assert (out / "MANIFEST.md").is_file()
     # the kernels' own output too (they inherit the file descriptors): no TCP warning
-    out, err = capfd.readouterr()
-    assert "Kernel is running over TCP" not in out + err
+    assert "Kernel is running over TCP" not in printed
 
 
 @pytest.mark.skipif(not NOTEBOOKS, reason="no numbered notebook yet")
-def test_med2005_smoke_pipeline(tmp_path):
+def test_med2005_smoke_pipeline(med2005_smoke_run):
     """The real-currents path (preset med2005 at smoke size) through the same notebooks,
     into its own folder."""
-    pipeline.run_pipeline("med2005_smoke", figures_dir=tmp_path, progress=False)
-    records = json.loads((tmp_path / "manifest.json").read_text())
+    out, _ = med2005_smoke_run
+    records = json.loads((out / "manifest.json").read_text())
     assert "med2005_smoke/table1.csv" in records
     assert "med2005_smoke/forecast_skill.csv" in records
     assert all(name.startswith("med2005_smoke/") for name in records)
     made = {r["notebook"] for r in records.values()}
     assert made == {nb.name for nb in NOTEBOOKS if nb.name[:2] in ("01", "02", "04", "05", "06")}
-    caption = (tmp_path / "med2005_smoke" / "table1.md").read_text()
+    caption = (out / "med2005_smoke" / "table1.md").read_text()
     assert "REAL" in caption and "no tides" in caption

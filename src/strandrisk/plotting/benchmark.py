@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.patches import Patch
 
-from ..fields.grid import PAPER_REGION, Region
+from ..fields.grid import Region
 from ..study.controllers import CONTROLLERS
 from .legends import figure_legend, legend_beside
 
@@ -18,22 +18,41 @@ OUTCOME_COLOURS = {"success": "tab:green", "stranded": "tab:red", "timeout": "ta
                    "left_region": "tab:purple"}
 
 
-def _map(region, ax=None, title=None):
-    from .maps import map_axes
+def _map(region, ax=None, title=None, fontsize=10):
+    from .maps import map_axes, set_wrapped_title
 
     ax = map_axes(tuple(region), ax=ax)
     if title:
-        ax.set_title(title, fontsize=10)
+        set_wrapped_title(ax, title, fontsize)
     return ax
 
 
-def plot_missions(missions, obstacles, *, region=PAPER_REGION, ax=None, title=None):
-    """Map of the mission set: obstacles, targets, starts and the start-target segments."""
+def missions_region(missions):
+    """The region a map of ``missions`` shows: the union of the missions' boxes.
+
+    Each box is the waters its mission is solved and flown in; where boxes are not
+    recorded, the starts and targets padded by half a degree.
+    """
+    from .maps import data_region
+
+    if "box_lon_min" in missions:
+        lon = np.r_[missions.box_lon_min.values, missions.box_lon_max.values]
+        lat = np.r_[missions.box_lat_min.values, missions.box_lat_max.values]
+        return data_region(lon, lat, pad_deg=0.0)
+    return data_region(np.r_[missions.start_lon.values, missions.target_lon.values],
+                       np.r_[missions.start_lat.values, missions.target_lat.values])
+
+
+def plot_missions(missions, obstacles, *, region=None, ax=None, title=None):
+    """Map of the mission set: obstacles, targets, starts and the start-target segments.
+
+    ``region``: default the missions' own (`missions_region`).
+    """
     from cartopy import crs as ccrs
 
     from .maps import plot_obstacles
 
-    ax = _map(region, ax, title)
+    ax = _map(missions_region(missions) if region is None else region, ax, title)
     plot_obstacles(ax, obstacles)
     pc = ccrs.PlateCarree()
     for m in range(missions.sizes["mission"]):
@@ -80,13 +99,15 @@ def plot_mission_trajectories(flown: dict, mission: dict, obstacles, *, ax=None,
     return ax
 
 
-def plot_outcome_maps(results: pd.DataFrame, missions, obstacles, *, region=PAPER_REGION,
+def plot_outcome_maps(results: pd.DataFrame, missions, obstacles, *, region=None,
                       controllers=None, ncols: int = 3):
     """One map per controller: each mission's start coloured by its outcome.
 
     The counts go in each panel's title and the colours in one legend below the
-    panels: a legend inside a map covers islands and missions.
+    panels: a legend inside a map covers islands and missions. ``region``: default the
+    missions' own (`missions_region`).
     """
+    region = missions_region(missions) if region is None else region
     from cartopy import crs as ccrs
 
     from .maps import plot_obstacles
@@ -106,7 +127,9 @@ def plot_outcome_maps(results: pd.DataFrame, missions, obstacles, *, region=PAPE
             ax.scatter(pts.start_lon, pts.start_lat, s=8, color=colour,
                        transform=ccrs.PlateCarree(), zorder=3)
             counts.append(f"{len(pts)} {outcome.replace('_', ' ')}")
-        ax.set_title(f"{name}: {', '.join(counts)}", fontsize=9)
+        from .maps import set_wrapped_title
+
+        set_wrapped_title(ax, f"{name}: {', '.join(counts)}", 9)
     fig.tight_layout()
     handles = [plt.Line2D([], [], ls="", marker="o", ms=5, color=c)
                for c in OUTCOME_COLOURS.values()]

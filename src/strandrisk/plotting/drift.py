@@ -8,7 +8,16 @@ import pandas as pd
 import xarray as xr
 
 from .legends import legend_beside
-from .maps import PLATE, map_axes, plot_obstacles
+from .maps import (
+    OBSTACLE_COLOUR,
+    PLATE,
+    coastline_feature,
+    data_region,
+    land_feature,
+    map_axes,
+    plot_obstacles,
+    set_wrapped_title,
+)
 
 _COLOURS = {"stranded": "#c0392b", "left_region": "#2e86c1", "adrift": "0.6"}
 
@@ -35,20 +44,47 @@ def plot_shares(summary: pd.DataFrame, ax=None, *, title=None):
 
 def plot_rate_map(rates: xr.Dataset, obstacles=None, ax=None, *, region=None, title=None,
                   vmax=None):
-    """Map of the stranding rate by start location (binned), empty bins blank."""
-    ax = map_axes(region, ax, title=title)
+    """Map of the stranding rate by start location (binned), empty bins blank.
+
+    ``region``: default the bins' own. The bins are drawn under the land (a 2 deg bin
+    holds mountains as well as the water its floaters started in) and the obstacle
+    cells in their own colour, named in a legend: with ``magma_r`` a 100 % bin and an
+    obstacle were both near-black (issue 24). Rates run pale to purple-red (``PuRd``).
+    """
+    if region is None:
+        half = 0.5 * float(rates.attrs.get("bin_deg", 0.0))
+        region = data_region(rates.lon.values, rates.lat.values, pad_deg=half)
+    ax = map_axes(region, ax, land=False, coastline=False)
     vmax = vmax or max(float(np.nanmax(rates["rate"].values)), 1e-3)
     m = ax.pcolormesh(rates.lon, rates.lat, rates["rate"] * 100, transform=PLATE,
-                      shading="nearest", cmap="magma_r", vmin=0, vmax=vmax * 100, zorder=1)
+                      shading="nearest", cmap="PuRd", vmin=0, vmax=vmax * 100, zorder=1)
+    ax.add_feature(land_feature(), zorder=2)  # over the bins: rates only at sea
+    ax.add_feature(coastline_feature(), zorder=2.5)
     plt.colorbar(m, ax=ax, shrink=0.8, label=f"stranded within {rates.attrs['days']:g} days [%]")
     if obstacles is not None:
-        plot_obstacles(ax, obstacles, alpha=0.5)
+        plot_obstacles(ax, obstacles, alpha=0.9, zorder=3)
+        from matplotlib.patches import Patch
+
+        from .legends import figure_legend
+
+        figure_legend(ax.figure, [Patch(color=OBSTACLE_COLOUR, alpha=0.9)],
+                      ["obstacle (shallow water)"])
+    if title:  # after the colour bar has taken its room: wrapped to the map's width
+        set_wrapped_title(ax, title)
     return ax
 
 
 def plot_trajectories(result: xr.Dataset, particles, obstacles=None, ax=None, *, region=None,
                       title=None):
-    """Saved paths (``traj_lon``, ``traj_lat``) of ``particles`` to their end points."""
+    """Saved paths (``traj_lon``, ``traj_lat``) of ``particles`` to their end points.
+
+    ``region``: default the paths' own.
+    """
+    idx = np.atleast_1d(particles)
+    if region is None:
+        lon = np.r_[result.traj_lon.values[idx].ravel(), result.end_lon.values[idx]]
+        lat = np.r_[result.traj_lat.values[idx].ravel(), result.end_lat.values[idx]]
+        region = data_region(lon, lat, within=result.attrs.get("region"))
     ax = map_axes(region, ax, title=title)
     if obstacles is not None:
         plot_obstacles(ax, obstacles, alpha=0.6)

@@ -3,7 +3,9 @@
 A legend inside the axes ("best" included) covers whatever happens to be there at some
 preset or data set: an island, a mission, a bar's interval. `legend_beside` puts it to
 the right of the axes, `figure_legend` below a grid of panels; `overlaps` is the check
-the tests run on the rendered figure.
+the tests run on the rendered figure, and `text_overlaps` the same for every text: no
+title, axis label, colour-bar label or legend over another, over a colour bar or out of
+the saved figure.
 """
 
 from __future__ import annotations
@@ -81,3 +83,60 @@ def overlaps(fig, *, tight: bool = True) -> list[str]:
 def _area(a, b) -> float:
     inter = Bbox.intersection(a, b)
     return 0.0 if inter is None else max(inter.width, 0.0) * max(inter.height, 0.0)
+
+
+def _texts(fig, renderer):
+    """(name, window box, owner) of every title, axis label and legend of ``fig``.
+
+    ``owner`` is the axes a text belongs to (None for the figure's own texts): a
+    title may touch its own axes' frame, not another axes (a colour bar, a panel).
+    """
+    out = []
+    figure_texts = list(fig.texts)
+    if getattr(fig, "_suptitle", None) is not None and fig._suptitle not in figure_texts:
+        figure_texts.append(fig._suptitle)
+    for t in figure_texts:
+        if t.get_visible() and t.get_text().strip():
+            out.append((f"figure text '{t.get_text()[:50]}'", t.get_window_extent(renderer),
+                        None))
+    for ax in fig.axes:
+        for kind, t in (("title", ax.title), ("left title", ax._left_title),
+                        ("right title", ax._right_title), ("x label", ax.xaxis.label),
+                        ("y label", ax.yaxis.label)):
+            if t.get_visible() and t.get_text().strip():
+                out.append((f"{kind} '{t.get_text()[:50]}'", t.get_window_extent(renderer),
+                            ax))
+    for leg in legends_of(fig):
+        name = ", ".join(t.get_text() for t in leg.get_texts())[:50]
+        out.append((f"legend [{name}]", leg.get_window_extent(renderer), None))
+    return out
+
+
+def text_overlaps(fig, *, tight: bool = True) -> list[str]:
+    """Texts of ``fig`` that overlap another text, another axes or the saved edge.
+
+    Titles, axis labels (a colour bar's label is its axes' label), suptitles and
+    legends, rendered: two of them must not intersect, a title or label must not
+    reach into the data area of an axes other than its own (a colour bar beside a map,
+    the next panel), and each must lie inside what is saved (``tight``: the
+    ``bbox_inches="tight"`` box). Returns one line per offence (empty: all readable).
+    """
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    saved = (fig.get_tightbbox(renderer).transformed(fig.dpi_scale_trans) if tight
+             else fig.bbox)
+    texts = _texts(fig, renderer)
+    problems = []
+    for i, (name, box, _) in enumerate(texts):
+        for other, obox, _ in texts[i + 1:]:
+            if _area(box, obox) > 0:
+                problems.append(f"{name} over {other}")
+        if _area(box, saved) < 0.99 * box.width * box.height:
+            problems.append(f"{name} outside the saved figure")
+    for name, box, owner in texts:
+        if name.startswith("legend"):
+            continue  # `overlaps` checks legends against the data areas
+        for ax in fig.axes:
+            if ax is not owner and _area(box, ax.bbox) > 0:
+                problems.append(f"{name} over the axes '{ax.get_title() or ax.get_label()}'")
+    return problems

@@ -95,14 +95,16 @@ def coastline_feature(**kwargs):
     return cfeature.NaturalEarthFeature("physical", "coastline", "10m", **kw)
 
 
-def map_axes(region=None, ax=None, *, figsize=(10.0, 5.0), land=True, coastline=True,
+def map_axes(region, ax=None, *, figsize=(10.0, 5.0), land=True, coastline=True,
              gridlines=True, title=None):
     """A PlateCarree map of ``region`` with the embedded coastline and land drawn.
 
     Parameters
     ----------
-    region : (lon_min, lon_max, lat_min, lat_max), optional
-        Default: the paper's region.
+    region : (lon_min, lon_max, lat_min, lat_max)
+        What to show. No default: a map shows the waters of its data (`data_region`),
+        never one case study's by default (issue 24: the Mediterranean missions lay
+        off a map of the North-East Pacific).
     ax : cartopy GeoAxes, optional
         Draw into it (must have a projection); default a new figure.
     figsize : (float, float)
@@ -110,11 +112,15 @@ def map_axes(region=None, ax=None, *, figsize=(10.0, 5.0), land=True, coastline=
     land, coastline, gridlines : bool
         What to draw.
     title : str, optional
+        Wrapped to the map's width (`set_wrapped_title`).
 
     Returns
     -------
     cartopy.mpl.geoaxes.GeoAxes
     """
+    if region is None:
+        raise ValueError("map_axes: give the region to draw (a map shows the waters of its "
+                         "data: see data_region); there is no default region")
     r = as_region(region)
     if ax is None:
         _, ax = plt.subplots(figsize=figsize, subplot_kw={"projection": PLATE})
@@ -132,8 +138,43 @@ def map_axes(region=None, ax=None, *, figsize=(10.0, 5.0), land=True, coastline=
         gl.top_labels = gl.right_labels = False
         gl.xlabel_style = gl.ylabel_style = {"size": 8}
     if title:
-        ax.set_title(title, fontsize=10)
+        set_wrapped_title(ax, title)
     return ax
+
+
+def set_wrapped_title(ax, title: str, fontsize: float = 10.0):
+    """``ax.set_title`` with the text broken into lines no wider than the axes.
+
+    A long caption (the data label names the currents and forecasts) ran past the map
+    under the colour bar beside it, and out of the saved figure.
+    """
+    import textwrap
+
+    width_in = ax.get_position().width * ax.figure.get_figwidth()
+    chars = max(int(width_in * 72.0 / (0.55 * fontsize)), 20)  # ~0.55 em per character
+    lines = [textwrap.fill(part, chars) for part in str(title).split("\n")]
+    return ax.set_title("\n".join(lines), fontsize=fontsize)
+
+
+def data_region(lon, lat, *, pad_deg: float = 0.5, within=None):
+    """The lon/lat box of the points ``lon``, ``lat`` padded by ``pad_deg`` (degrees).
+
+    ``within``: a region to clip the box to (the study's). The box of a map's own data,
+    where a caller names no region.
+    """
+    lon = np.asarray(lon, dtype=float).ravel()
+    lat = np.asarray(lat, dtype=float).ravel()
+    ok = np.isfinite(lon) & np.isfinite(lat)
+    if not ok.any():
+        raise ValueError("data_region: no finite point to draw")
+    box = [lon[ok].min() - pad_deg, lon[ok].max() + pad_deg,
+           lat[ok].min() - pad_deg, lat[ok].max() + pad_deg]
+    box = [max(box[0], -180.0), min(box[1], 180.0), max(box[2], -90.0), min(box[3], 90.0)]
+    if within is not None:
+        w = as_region(within)
+        box = [max(box[0], w.lon_min), min(box[1], w.lon_max), max(box[2], w.lat_min),
+               min(box[3], w.lat_max)]
+    return as_region(box)
 
 
 def _lonlat(da):

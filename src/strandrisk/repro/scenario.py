@@ -81,6 +81,20 @@ class Scenario:
         return as_region(self.region) if self.region is not None else PAPER_REGION
 
     @property
+    def truth_label(self) -> str:
+        """What the true currents are (REAL or SYNTHETIC): the free floaters' caption.
+
+        Floaters use no forecast, so their figures name none (`data_label` does).
+        """
+        if self.ssh_paths:
+            from ..fields.sources import REAL_MED_LABEL
+
+            return REAL_MED_LABEL
+        if self.hindcast_paths:
+            return f"REAL hindcast {self.hindcast_paths}"
+        return "SYNTHETIC ocean"
+
+    @property
     def data_label(self) -> str:
         """What the currents are, for every figure and table (REAL or SYNTHETIC)."""
         if self.ssh_paths:
