@@ -315,14 +315,14 @@ def front_gap_cells(a, b):
 # still move its front, which they cannot (such a cell lies on no optimal route).
 # Measured as the front's position (a TTR difference is a front gap over the front's
 # speed, and ill-conditioned where the front stalls), in a pure 1 deg wave of 0.3 m/s
-# that the grid resolves: the walled front lies 3 cells ahead (optimistic) in the first
-# case and 11 behind in the second. Not the scheme's order (first order everywhere: 3
-# ahead, 12 behind). Ahead: one shoal on the box's edge beside the disc's outflow edge,
-# alone, makes 9 cells east of it reachable (its neighbour inland turns inescapable,
-# correctly, and the edge cell between it and the box edge falls by up to 2.6 h).
-# Behind: shoals in cells adjacent to the free tube, whose square the free front
-# crosses although their centre is never reached (keeping obstacles a cell clear of
-# the tube: 1-3.6 cells behind). Strict: a fix turns it red.
+# that the grid resolves. Not the scheme's order (first order everywhere gives the
+# same gaps). First case: the walled front was 3 cells ahead (optimistic), now 1 (the
+# two-axis Godunov slope, `test_one_shoal_on_the_box_edge_...` below), and 4.5 cells
+# behind where shoals sit on the box's edge beside the disc's outflow: the floored
+# ghost there falls as the shoal's shadow raises the cell inland, and the edge cell
+# stops rising. Second case: 11 behind, shoals in cells adjacent to the free tube,
+# whose square the free front crosses though their centre is never reached (a cell
+# clear of the tube: 1-3.6 behind). Behind is pessimistic. Strict: a fix turns it red.
 NEVER_IN_REACH = [dict(speed=0.0, heading=0.0, wave=0.3, k_deg=1.0, phase=phase, turn=0.0,
                        kind="shoals", tx=6, ty=6, seed=0) for phase in (4.125, 1.5)]
 
@@ -340,6 +340,31 @@ def test_obstacles_never_in_reach_do_not_move_the_front(c):
     sol = solve_mtr(ds, target, u_max_mps=U_MAX, obstacles=obstacles(mask), policy=False)
     a, b = sol.ttr_h.values, free.ttr_h.values
     assert front_gap_cells(a, b) <= 1.5 and front_gap_cells(b, a) <= 1.5
+
+
+@pytest.mark.parametrize("scheme", ["first", "weno3"])
+def test_one_shoal_on_the_box_edge_beside_an_outflow_edge_makes_nothing_reachable(scheme):
+    # One shoal on the box's south edge beside the disc's outflow edge, where the
+    # current sets south-west faster than the thrust: the cell between the shoal, the
+    # box edge and the (correctly inescapable) cell inland of the shoal is Godunov on
+    # both axes. x took the interior maximiser p* at the free sides' average slope of
+    # y, then y its upwind end: H(p*, 0) < 0 = H(0, 0) at a cell lower than all its
+    # neighbours, which fell at a constant rate and made 9 cells reachable that are not
+    # without the shoal, 3 cells ahead of the free front. x is now solved again at the
+    # slope of y that H uses: 1 cell.
+    from strandrisk.reach.reachability import SolverSettings
+
+    c = NEVER_IN_REACH[0]
+    ds = currents(c["speed"], c["heading"], c["wave"], c["k_deg"], c["phase"], c["turn"])
+    target = (float(LON[c["tx"]]), float(LAT[c["ty"]]), RADIUS)
+    st_ = SolverSettings(scheme=scheme, rk_order=1 if scheme == "first" else 3)
+    free = solve_mtr(ds, target, u_max_mps=U_MAX, policy=False, settings=st_)
+    m = np.zeros((N, N), bool)
+    m[0, 3] = True
+    assert np.isnan(free.ttr_h.values[:, 0, 3]).all()  # never in reach
+    sol = solve_mtr(ds, target, u_max_mps=U_MAX, obstacles=obstacles(m), policy=False,
+                    settings=st_)
+    assert front_gap_cells(sol.ttr_h.values, free.ttr_h.values) <= 1.5
 
 
 @settings(max_examples=30, deadline=None, derandomize=True, database=None,

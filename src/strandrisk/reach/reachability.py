@@ -346,10 +346,22 @@ def _slopes(P, vx, vy, masks, inv_dx, inv_dy, ueff, scheme, j_wall=None):
     qy_m = jnp.where(near_y, fym, hym) * inv_dy
     qy_p = jnp.where(near_y, fyp, hyp) * inv_dy
     w_un, e_un, s_un, n_un = _neighbours_unsafe(P, px_m.shape, j_wall)
-    gx = _godunov_slope(px_m, px_p, vx, _free_side_slope(qy_m, qy_p, s_un, n_un), ueff)
+    q_free = _free_side_slope(qy_m, qy_p, s_un, n_un)
+    gx = _godunov_slope(px_m, px_p, vx, q_free, ueff)
+    gy = _godunov_slope(qy_m, qy_p, vy,
+                        _free_side_slope(jnp.where(on_x, gx, px_m), jnp.where(on_x, gx, px_p),
+                                         w_un, e_un), ueff)
+    # x again, at the y slope the Hamiltonian is evaluated with: the maximiser p* above
+    # assumed the free sides' average, and where y's Godunov then takes another slope
+    # (its upwind end: the current beats the thrust along y) H(p*, q) is no maximum
+    # over x any more. At a cell lower than all its neighbours (p^- <= 0 <= p^+,
+    # q^- <= 0 <= q^+) H(p*(q_avg), 0) = |p*| (|v_x| - ueff) < 0 where H(0, 0) = 0: the
+    # cell fell at a constant rate below every neighbour and the drop spread as a
+    # phantom target (issue 20: one shoal on the box's edge beside an outflow edge made
+    # 9 cells reachable that are not without it).
+    gx = _godunov_slope(px_m, px_p, vx, jnp.where(on_y, gy, q_free), ueff)
     px_m = jnp.where(on_x, gx, px_m)
     px_p = jnp.where(on_x, gx, px_p)
-    gy = _godunov_slope(qy_m, qy_p, vy, _free_side_slope(px_m, px_p, w_un, e_un), ueff)
     qy_m = jnp.where(on_y, gy, qy_m)
     qy_p = jnp.where(on_y, gy, qy_p)
     return px_m, px_p, qy_m, qy_p
