@@ -531,10 +531,16 @@ class FileCurrentSource:
         Which files of ``forecast_dir`` are runs.
     chunk_time : int, optional
         Time steps per dask chunk (see `open_currents`).
+    persistence : bool
+        Without ``forecast_dir``: forecasts are the hindcast at the issue time held
+        over the horizon (persistence, what a user without a forecast archive can
+        plan on) instead of the hindcast itself (a perfect forecast).
     """
 
     def __init__(self, hindcast_paths, forecast_dir=None, *, horizon=DEFAULT_HORIZON,
-                 forecast_glob: str = "*.nc", chunk_time: int | None = DEFAULT_CHUNK_TIME):
+                 forecast_glob: str = "*.nc", chunk_time: int | None = DEFAULT_CHUNK_TIME,
+                 persistence: bool = False):
+        self.persistence = bool(persistence) and forecast_dir is None
         self.hindcast_files = _expand(hindcast_paths)
         self.forecast_dir = None if forecast_dir is None else Path(forecast_dir)
         if self.forecast_dir is not None and not self.forecast_dir.is_dir():
@@ -571,6 +577,16 @@ class FileCurrentSource:
     def end(self) -> np.datetime64:
         """Last time of the hindcast archive."""
         return np.datetime64(self._parts[-1][TIME].values[-1], "ns")
+
+    def land_mask(self, region=None) -> xr.DataArray:
+        """Cells without a velocity (NaN) at the archive's first time: its land.
+
+        An ocean model's land is fixed, so one time step is read, not the archive;
+        `strandrisk.repro.scenario.Scenario.obstacles` makes these cells obstacles.
+        """
+        t0 = self.start
+        sub = self._cut(self._parts, t0, t0, region, "hindcast", _describe(self.hindcast_files))
+        return sub["land"].compute()
 
     @property
     def region(self):
@@ -670,7 +686,16 @@ class FileCurrentSource:
         t_run = self.latest_issue(asked)
         times, files = self._run_table()
         path = files[int(np.searchsorted(times, t_run))]
-        if path is None:  # perfect forecast cut from the hindcast
+        if path is None and self.persistence:  # the analysis at t_run, held
+            snap = self._cut(self._parts, t_run, t_run, region, "forecast",
+                             _describe(self.hindcast_files))
+            snap = snap.sel({TIME: [t_run]})
+            step = np.timedelta64(1, "h")
+            times = t_run + np.arange(int(self.horizon // step) + 1) * step
+            out = snap.isel({TIME: np.zeros(times.size, dtype=int)}).assign_coords(
+                {TIME: times.astype("datetime64[ns]")})
+            out.attrs["forecast_kind"] = "persistence of the hindcast"
+        elif path is None:  # perfect forecast cut from the hindcast
             end = min(t_run + self.horizon, self.end)
             out = self._cut(self._parts, t_run, end, region, "forecast",
                             _describe(self.hindcast_files))

@@ -40,14 +40,25 @@ MED_ZOOMS = {
 
 
 def zooms_for(region) -> dict:
-    """The zoom boxes that lie inside ``region`` (the paper's or the Mediterranean's)."""
+    """The zoom boxes that lie inside ``region`` (the paper's or the Mediterranean's).
+
+    A region of a user's own (none of the named boxes inside it): its three thirds
+    along the longer side, named by where they lie.
+    """
     r = tuple(region)
     inside = {name: box for name, box in {**ZOOMS, **MED_ZOOMS}.items()
               if box[0] >= r[0] - 1e-9 and box[1] <= r[1] + 1e-9
               and box[2] >= r[2] - 1e-9 and box[3] <= r[3] + 1e-9}
-    if not inside:
-        raise ValueError(f"no zoom box lies inside region {r}")
-    return inside
+    if inside:
+        return inside
+    lon0, lon1, lat0, lat1 = r
+    if lon1 - lon0 >= lat1 - lat0:
+        e = np.linspace(lon0, lon1, 4)
+        return {name: (float(e[k]), float(e[k + 1]), lat0, lat1)
+                for k, name in enumerate(("west", "centre", "east"))}
+    e = np.linspace(lat0, lat1, 4)
+    return {name: (lon0, lon1, float(e[k]), float(e[k + 1]))
+            for k, name in enumerate(("south", "centre", "north"))}
 
 
 LAND_COLOUR = "0.82"

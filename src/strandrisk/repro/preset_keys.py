@@ -88,6 +88,7 @@ KEYS: dict[str, Key] = {
     "ssh_paths": Key("file"),
     "hindcast_paths": Key("glob"),
     "forecast_dir": Key("dir"),
+    "elevation_path": Key("file"),
     "period_start": Key("time"),
     "period_end": Key("time"),
     "study_resolution_deg": _pos("deg", hi=5.0),

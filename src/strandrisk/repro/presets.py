@@ -61,54 +61,120 @@ def _ssh_extent(path: Path, name: str):
             np.datetime64(t.min(), "s"), np.datetime64(t.max(), "s"))
 
 
+def _hindcast_extent(paths: str, name: str):
+    """(region of the cells, first time, last time) of a hindcast archive, read lazily."""
+    from ..fields.currents import FileCurrentSource
+    from ..fields.grid import Region
+
+    try:
+        src = FileCurrentSource(str(resolve_data_path(paths)))
+        box = Region(*src.region)
+        return box, np.datetime64(src.start, "s"), np.datetime64(src.end, "s")
+    except ValueError as err:
+        raise PresetError(f"{name}: key 'hindcast_paths': {err}") from None
+
+
+def _elevation_extent(path: str, name: str):
+    """The region an elevation file covers (lon in [-180, 180])."""
+    from ..fields.bathymetry import open_elevation
+    from ..fields.grid import Region, wrap_lon
+
+    try:
+        el = open_elevation(resolve_data_path(path))
+    except ValueError as err:
+        raise PresetError(f"{name}: key 'elevation_path': {err}") from None
+    lon = wrap_lon(el["lon"].values)
+    lat = el["lat"].values
+    return Region(float(lon.min()), float(lon.max()), float(lat.min()), float(lat.max()))
+
+
+def _check_periods(values: dict, name: str, source: str, t0, t1) -> None:
+    for key in ("period_start", "period_end", "study_start", "study_end"):
+        if values.get(key):
+            t = np.datetime64(values[key], "s")
+            if t < t0 or t > t1:
+                raise PresetError(f"{name}: key '{key}' {t} is outside {source} "
+                                  f"({t0} .. {t1})")
+
+
+def _refuse_synthetic_keys(values: dict, name: str, key: str) -> None:
+    mixed = [k for k in SYNTHETIC_ONLY_KEYS if k in values]
+    if mixed:
+        raise PresetError(f"{name}: key '{mixed[0]}' belongs to the synthetic ocean of the "
+                          f"paper's region, but {key}={values[key]!r} sets real currents; "
+                          "remove it")
+
+
 def check_preset(values: dict, name: str = "preset") -> None:
     """Refuse a preset that mixes the regions or leaves its data, in one line.
 
     Every key's type and range first (`preset_keys.check_keys`; keys it does not know
-    pass here, `load_preset` refuses them), then the data's extent.
-
-    With ``ssh_paths`` (real currents) the synthetic ocean's keys
-    (`SYNTHETIC_ONLY_KEYS`) and real velocity archives are refused, and ``region`` and
-    the periods must lie inside the file; without it, ``region`` must lie inside the
-    synthetic ocean's (the paper's) region.
+    pass here, `load_preset` refuses them), then the data's extent. With ``ssh_paths``
+    or ``hindcast_paths`` (real currents) the synthetic ocean's keys
+    (`SYNTHETIC_ONLY_KEYS`) are refused, and ``region`` and the periods must lie inside
+    the files; without them, ``region`` must lie inside the synthetic ocean's (the
+    paper's) region. The obstacles: ``region`` must lie inside ``elevation_path``'s
+    file, or without it inside an embedded elevation extract (the paper's region, the
+    Mediterranean).
     """
     from ..fields import paths
 
     check_keys(values, name, paths.ROOT, unknown_ok=True)
     region = values.get("region")
     ssh = values.get("ssh_paths") or ""
+    hind = values.get("hindcast_paths") or ""
     if ssh:
-        mixed = [k for k in SYNTHETIC_ONLY_KEYS if k in values]
-        if mixed:
-            raise PresetError(f"{name}: key '{mixed[0]}' belongs to the synthetic ocean of the "
-                             f"paper's region, but ssh_paths={ssh!r} sets real currents; "
-                             "remove it")
+        _refuse_synthetic_keys(values, name, "ssh_paths")
         other = [k for k in FILE_KEYS if values.get(k)]
         if other:
             raise PresetError(f"{name}: key '{other[0]}' sets another current source, but "
-                             f"ssh_paths={ssh!r} sets real currents; give one of them")
+                              f"ssh_paths={ssh!r} sets real currents; give one of them")
         box, t0, t1 = _ssh_extent(resolve_data_path(ssh), name)
         if region is None:
             raise PresetError(f"{name}: key 'region' is needed with ssh_paths={ssh!r} (the "
-                             f"file covers {tuple(round(x, 4) for x in box)})")
+                              f"file covers {tuple(round(x, 4) for x in box)})")
         r = as_region(region)
         if not inside(r, box):
             raise PresetError(f"{name}: key 'region' {tuple(r)} is outside {ssh} "
-                             f"(cells {tuple(round(x, 4) for x in box)})")
-        for key in ("period_start", "period_end", "study_start", "study_end"):
-            if values.get(key):
-                t = np.datetime64(values[key], "s")
-                if t < t0 or t > t1:
-                    raise PresetError(f"{name}: key '{key}' {t} is outside {ssh} "
-                                     f"({t0} .. {t1})")
+                              f"(cells {tuple(round(x, 4) for x in box)})")
+        _check_periods(values, name, ssh, t0, t1)
+    elif hind:
+        _refuse_synthetic_keys(values, name, "hindcast_paths")
+        box, t0, t1 = _hindcast_extent(hind, name)
+        if region is None:
+            raise PresetError(f"{name}: key 'region' is needed with hindcast_paths={hind!r} "
+                              f"(the files cover {tuple(round(x, 4) for x in box)})")
+        r = as_region(region)
+        if not inside(r, box):
+            raise PresetError(f"{name}: key 'region' {tuple(r)} is outside {hind} "
+                              f"(cells {tuple(round(x, 4) for x in box)})")
+        _check_periods(values, name, hind, t0, t1)
     elif region is not None:
         r = as_region(region)
         if not inside(r, PAPER_REGION):
             raise PresetError(f"{name}: key 'region' {tuple(r)} is outside the synthetic "
-                             f"ocean's region {tuple(PAPER_REGION)}; set ssh_paths for "
-                             "real currents there")
+                              f"ocean's region {tuple(PAPER_REGION)}; set hindcast_paths "
+                              "(or ssh_paths) for real currents there")
+    _check_elevation(values, name)
     check_order(values, name)
 
+
+def _check_elevation(values: dict, name: str) -> None:
+    """The region inside ``elevation_path``'s file, or inside an embedded extract."""
+    from ..fields.embedded import MED_EXTRACT_REGION, PAPER_EXTRACT_REGION
+
+    r = as_region(values.get("region"))  # none: the paper's
+    elev = values.get("elevation_path") or ""
+    if elev:
+        box = _elevation_extent(elev, name)
+        if not inside(r, box):
+            raise PresetError(f"{name}: key 'region' {tuple(r)} is outside {elev} "
+                              f"(cells {tuple(round(x, 4) for x in box)})")
+    elif not any(inside(r, e) for e in (PAPER_EXTRACT_REGION, MED_EXTRACT_REGION)):
+        raise PresetError(f"{name}: key 'region' {tuple(r)} is outside the embedded "
+                          f"elevation extracts {tuple(PAPER_EXTRACT_REGION)} and "
+                          f"{tuple(MED_EXTRACT_REGION)}; set elevation_path to a GEBCO or "
+                          "ETOPO file for the obstacles there")
 
 
 def presets_dir(notebooks_dir: Path = NOTEBOOKS_DIR) -> Path:

@@ -61,6 +61,7 @@ class Scenario:
     period_start: str | None = None  # None: the paper's 2022 (cut to a real source's)
     period_end: str | None = None
     study_resolution_deg: float = PAPER_RESOLUTION_DEG  # obstacles of the study and missions
+    elevation_path: str | None = None  # GEBCO/ETOPO file; None: the embedded extracts
 
     def __post_init__(self):
         if self.region is not None:
@@ -72,7 +73,7 @@ class Scenario:
         check_keys({k: v for k, v in fields.items() if v is not None}, where, paths.ROOT,
                    unknown_ok=True)
         values = {k: getattr(self, k) for k in ("region", "ssh_paths", "period_start",
-                                                 "period_end", *FILE_KEYS)}
+                                                 "period_end", "elevation_path", *FILE_KEYS)}
         check_preset({k: v for k, v in values.items() if v}, where)
 
     @property
@@ -102,7 +103,9 @@ class Scenario:
 
             return f"{REAL_MED_LABEL}, persistence forecasts"
         if self.hindcast_paths:
-            return f"REAL hindcast {self.hindcast_paths}"
+            fc = (f"REAL forecasts {self.forecast_dir}" if self.forecast_dir
+                  else "persistence forecasts")
+            return f"REAL hindcast {self.hindcast_paths}, {fc}"
         return "SYNTHETIC ocean"
 
     def source(self):
@@ -110,9 +113,11 @@ class Scenario:
         if self.ssh_paths:
             return _ssh_source(str(resolve_data_path(self.ssh_paths)))
         if self.hindcast_paths:
-            from ..fields.currents import FileCurrentSource
-
-            return FileCurrentSource(self.hindcast_paths, forecast_dir=self.forecast_dir)
+            # Without forecasts: persistence of the hindcast (the paper plans on forecasts,
+            # never on the truth itself).
+            return _file_source(str(resolve_data_path(self.hindcast_paths)),
+                                None if self.forecast_dir is None
+                                else str(resolve_data_path(self.forecast_dir)))
         from ..ocean.synthetic import SyntheticOcean
 
         return SyntheticOcean(seed=self.ocean_seed)
@@ -128,14 +133,26 @@ class Scenario:
         from ..fields.bathymetry import add_obstacles, load_obstacles
 
         box = self.study_region if region is None else as_region(region)
+        elevation = (None if not self.elevation_path
+                     else str(resolve_data_path(self.elevation_path)))
+        if self.hindcast_paths:  # the archive's cells without a velocity are obstacles too
+            ob = load_obstacles(box, resolution_deg=self.study_resolution_deg,
+                                elevation=elevation)
+            a, pad = self.source().region, box.pad(0.5)  # the land just beyond, as it reaches
+            cut = (max(pad.lon_min, a[0]), min(pad.lon_max, a[1]), max(pad.lat_min, a[2]),
+                   min(pad.lat_max, a[3]))
+            return add_obstacles(ob, self.source().land_mask(cut),
+                                 f"no velocity in the hindcast {self.hindcast_paths}")
         if not self.ssh_paths:
-            return load_obstacles(box, resolution_deg=self.study_resolution_deg)
+            return load_obstacles(box, resolution_deg=self.study_resolution_deg,
+                                  elevation=elevation)
         land = self.source().truth["land"]
         # On the data's own cells when the grids match (the solver then regrids nothing).
         step = float(land["lon"].values[1] - land["lon"].values[0])
         align = float(land["lon"].values[0]) % step if np.isclose(
             step, self.study_resolution_deg) else 0.0
-        ob = load_obstacles(box, resolution_deg=self.study_resolution_deg, align_deg=align)
+        ob = load_obstacles(box, resolution_deg=self.study_resolution_deg, align_deg=align,
+                            elevation=elevation)
         return add_obstacles(ob, land, "no geostrophic velocity in the SSH data")
 
     def mission_settings(self) -> MissionSettings:
@@ -225,7 +242,7 @@ def from_preset(preset: str) -> Scenario:
     values = load_preset(preset)  # every key checked (preset_keys), the data's extent too
     known = {f for f in Scenario.__dataclass_fields__ if f != "name"}
     kwargs = {k: v for k, v in values.items() if k in known}
-    for key in ("hindcast_paths", "forecast_dir", "ssh_paths"):  # "": not given
+    for key in ("hindcast_paths", "forecast_dir", "ssh_paths", "elevation_path"):  # "": none
         if key in kwargs and not kwargs[key]:
             kwargs[key] = None
     if "controllers" in kwargs:
@@ -234,6 +251,18 @@ def from_preset(preset: str) -> Scenario:
 
 
 _SSH_SOURCES: dict = {}
+_FILE_SOURCES: dict = {}
+
+
+def _file_source(hindcast: str, forecast_dir: str | None):
+    """The source over a user's archive (cached: its files are opened once)."""
+    key = (hindcast, forecast_dir)
+    if key not in _FILE_SOURCES:
+        from ..fields.currents import FileCurrentSource
+
+        _FILE_SOURCES[key] = FileCurrentSource(hindcast, forecast_dir=forecast_dir,
+                                               persistence=forecast_dir is None)
+    return _FILE_SOURCES[key]
 
 
 def _ssh_source(path: str):

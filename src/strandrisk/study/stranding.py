@@ -147,8 +147,14 @@ def run_study(currents, obstacles: xr.Dataset, settings: StudySettings | None = 
                                       study_end=None)
             r = run_study(currents, obstacles, one, region=region, progress=progress)
             parts.append(r.assign(duration_group=("particle", np.full(r.sizes["particle"], d))))
-        out = xr.concat(parts, dim="particle", combine_attrs="override")
+        # The groups' saved paths span their own windows (start span + duration), so
+        # they may hold different numbers of points: padded with NaN to the longest.
+        parts = [p.assign_coords(obs=np.arange(p.sizes["obs"])) if "obs" in p.dims else p
+                 for p in parts]
+        out = xr.concat(parts, dim="particle", combine_attrs="override", join="outer")
         out = out.assign_coords(particle=np.arange(out.sizes["particle"]))
+        if "obs" in out.coords:
+            out = out.drop_vars("obs")
         out.attrs.update(study_end=s.study_end,
                          study_group_spans_days=[group_spans(s)[d] for d in s.durations_days])
         return out

@@ -1,0 +1,308 @@
+"""The whole study in a region of a user's own, from files in the real layouts (issue 25).
+
+The files are written here in the exact layouts of ``../shared/DATA.md`` for a region
+outside both embedded extracts (the Gulf of Mexico, 90W-84W, 25N-30.5N): a Copernicus
+hindcast (`utotal`/`vtotal`, `time, depth, latitude, longitude`, lon -180..180, NaN on
+land, hourly), HYCOM FMRC forecast runs (`water_u`/`water_v` int16, lon 0..360, one
+file per run with its `time_run`) and a GEBCO 2022 elevation file (`elevation` int16 m
+on `lat, lon`). The geography and the currents are made up (a coast in the north, a
+shelf, an island, a loop-current-like gyre); what is tested is that a preset naming
+these files runs notebooks 01, 02, 04, 05 and 06 and `strandrisk benchmark` to the end,
+and that a region or period outside the files is one line naming the key.
+"""
+
+import json
+import subprocess
+import sys
+
+import netCDF4
+import numpy as np
+import pytest
+
+from strandrisk.repro import pipeline
+from strandrisk.repro.preset_keys import PresetError
+from strandrisk.repro.presets import load_preset
+
+T0 = np.datetime64("2022-06-01T00", "ns")
+HOUR = np.timedelta64(1, "h")
+LON = np.round(np.arange(-90.0, -84.0 + 1e-9, 0.1), 6)
+LAT = np.round(np.arange(25.0, 30.5 + 1e-9, 0.1), 6)
+DAYS = 9
+
+
+def _land(lon, lat):
+    """The made-up coast (north of ~29.4 N, wavy), an island near 87 W, 27 N, and a
+    patch at 85.5 W, 26 N where the archive has no velocity over deep water (GEBCO's
+    depth there is 3 km: only the archive's NaN make it an obstacle)."""
+    lo, la = np.meshgrid(lon, lat)
+    coast = la > 29.4 + 0.3 * np.sin(np.deg2rad(60 * (lo + 90)))
+    island = np.hypot(lo + 87.0, la - 27.0) < 0.25
+    patch = np.hypot(lo + 85.5, la - 26.0) < 0.2
+    return coast | island | patch
+
+
+def _currents(lon, lat, t_h):
+    """A gyre of ~0.4 m/s centred at 86.5 W, 26.5 N, breathing over the days."""
+    lo, la = np.meshgrid(lon, lat)
+    x, y = (lo + 86.5) * np.cos(np.deg2rad(26.5)), la - 26.5
+    r2 = (x * x + y * y) / 1.5**2
+    amp = 0.4 * (1.0 + 0.3 * np.sin(2 * np.pi * np.asarray(t_h)[:, None, None] / 96.0))
+    u = -amp * y * np.exp(-r2) + 0.05
+    v = amp * x * np.exp(-r2)
+    return u, v
+
+
+def _hours(times, epoch):
+    return (np.asarray(times, "datetime64[ns]") - np.datetime64(epoch, "ns")) / HOUR
+
+
+def write_copernicus(path, times):
+    u, v = _currents(LON, LAT, _hours(times, T0))
+    land = _land(LON, LAT)
+    u[:, land] = np.nan
+    v[:, land] = np.nan
+    with netCDF4.Dataset(path, "w") as nc:
+        for dim, n in (("time", len(times)), ("depth", 1), ("latitude", len(LAT)),
+                       ("longitude", len(LON))):
+            nc.createDimension(dim, n)
+        t = nc.createVariable("time", "f8", ("time",))
+        t.setncatts({"units": "hours since 1950-01-01", "standard_name": "time",
+                     "calendar": "gregorian", "axis": "T"})
+        t[:] = _hours(times, "1950-01-01")
+        for name, vals, std, un in (("depth", np.array([0.494025]), "depth", "m"),
+                                    ("latitude", LAT, "latitude", "degrees_north"),
+                                    ("longitude", LON, "longitude", "degrees_east")):
+            var = nc.createVariable(name, "f4", (name,))
+            var.setncatts({"standard_name": std, "units": un})
+            var[:] = vals
+        for name, data, std in (("utotal", u, "eastward_sea_water_velocity"),
+                                ("vtotal", v, "northward_sea_water_velocity")):
+            var = nc.createVariable(name, "f4", ("time", "depth", "latitude", "longitude"),
+                                    fill_value=np.float32(np.nan))
+            var.setncatts({"standard_name": std, "units": "m s-1"})
+            var[:] = data[:, None].astype("f4")
+
+
+def write_hycom_run(path, run):
+    times = run + np.arange(0, 121, 3) * HOUR
+    u, v = _currents(LON, LAT, _hours(times, T0))
+    u, v = 0.8 * u + 0.03, 0.8 * v - 0.02  # a forecast: not the truth
+    land = _land(LON, LAT)
+    u[:, land] = np.nan
+    v[:, land] = np.nan
+    with netCDF4.Dataset(path, "w") as nc:
+        nc.createDimension("time", None)
+        nc.createDimension("depth", 1)
+        nc.createDimension("lat", len(LAT))
+        nc.createDimension("lon", len(LON))
+        t = nc.createVariable("time", "f8", ("time",))
+        t.setncatts({"long_name": "Valid Time", "units": "hours since 2000-01-01 00:00:00",
+                     "time_origin": "2000-01-01 00:00:00", "calendar": "gregorian",
+                     "axis": "T"})
+        t[:] = _hours(times, "2000-01-01")
+        d = nc.createVariable("depth", "f8", ("depth",))
+        d.setncatts({"standard_name": "depth", "units": "m", "positive": "down", "axis": "Z"})
+        d[:] = [0.0]
+        y = nc.createVariable("lat", "f8", ("lat",))
+        y.setncatts({"units": "degrees_north", "axis": "Y"})
+        y[:] = LAT
+        x = nc.createVariable("lon", "f8", ("lon",))
+        x.setncatts({"units": "degrees_east", "axis": "X"})
+        x[:] = LON % 360.0
+        for name, data, std in (("water_u", u, "eastward_sea_water_velocity"),
+                                ("water_v", v, "northward_sea_water_velocity")):
+            var = nc.createVariable(name, "i2", ("time", "depth", "lat", "lon"),
+                                    fill_value=np.int16(-30000))
+            var.setncatts({"standard_name": std, "units": "m/s",
+                           "scale_factor": np.float32(0.001), "add_offset": np.float32(0.0)})
+            var[:] = np.ma.array(np.nan_to_num(data[:, None]), mask=np.isnan(data[:, None]))
+        r = nc.createVariable("time_run", "f8", ())
+        r.setncatts({"units": "hours since 2000-01-01 00:00:00",
+                     "standard_name": "forecast_reference_time"})
+        r.assignValue(_hours(run, "2000-01-01"))
+        nc.setncatts({"Conventions": "CF-1.6 NAVO_netcdf_v1.1"})
+
+
+def write_gebco(path):
+    lon = np.round(np.arange(-91.0, -83.0 + 1e-9, 1 / 30), 6)
+    lat = np.round(np.arange(24.0, 31.5 + 1e-9, 1 / 30), 6)
+    lo, la = np.meshgrid(lon, lat)
+    coast_lat = 29.4 + 0.3 * np.sin(np.deg2rad(60 * (lo + 90)))
+    depth = np.clip(-120.0 - 900.0 * (coast_lat - la), -3500.0, None)  # a shelf, then deep
+    z = np.where(la > coast_lat, 40.0, depth)
+    z = np.where(np.hypot(lo + 87.0, la - 27.0) < 0.25, 15.0, z)
+    with netCDF4.Dataset(path, "w") as nc:
+        nc.createDimension("lat", len(lat))
+        nc.createDimension("lon", len(lon))
+        y = nc.createVariable("lat", "f8", ("lat",))
+        y.setncatts({"standard_name": "latitude", "units": "degrees_north"})
+        y[:] = lat
+        x = nc.createVariable("lon", "f8", ("lon",))
+        x.setncatts({"standard_name": "longitude", "units": "degrees_east"})
+        x[:] = lon
+        e = nc.createVariable("elevation", "i2", ("lat", "lon"))
+        e.setncatts({"standard_name": "height_above_mean_sea_level", "units": "m"})
+        e[:] = np.round(z).astype("i2")
+        nc.setncatts({"title": "GEBCO 2022 Grid (layout of)", "Conventions": "CF-1.6"})
+
+
+@pytest.fixture(scope="module")
+def own_files(tmp_path_factory):
+    root = tmp_path_factory.mktemp("gulf")
+    (root / "copernicus").mkdir()
+    (root / "hycom").mkdir()
+    for day in range(DAYS):  # one file per day, as the Copernicus service delivers them
+        times = T0 + (day * 24 + np.arange(24)) * HOUR
+        write_copernicus(root / "copernicus" / f"cmems_uv_{day:02d}.nc", times)
+        write_hycom_run(root / "hycom" / f"hycom_glby_{day:02d}.nc", T0 + day * 24 * HOUR)
+    write_gebco(root / "gebco.nc")
+    return root
+
+
+PRESET = """\
+# A region of a user's own: the Gulf of Mexico from their own files.
+figures_subdir: gulf
+notebooks: ["01", "02", "04", "05", "06"]
+region: [-89.5, -84.5, 25.5, 30.0]
+hindcast_paths: {root}/copernicus/*.nc
+forecast_dir: {root}/hycom
+elevation_path: {root}/gebco.nc
+period_start: "2022-06-01"
+period_end: "2022-06-09"
+resolution_deg: 0.1
+study_resolution_deg: 0.1
+threshold_m: -150.0
+switch_distance_km: 20.0
+dpi: 60
+mission_seed: 0
+n_missions: 2
+box_half_deg: 1.0
+horizon_h: 48.0
+ttr_min_h: 12.0
+ttr_max_h: 40.0
+skill_n_forecasts: 1
+n_workers: 0
+scheduler: ""
+floater_seed: 0
+n_floaters: 40
+durations_days: [1, 2]
+study_start: "2022-06-01T00:00"
+study_end: "2022-06-08T00:00"
+start_span_days: 4.0
+field_step_h: 1.0
+traj_step_h: 6.0
+rate_bin_deg: 1.0
+n_examples: 3
+"""
+
+
+def _preset(own_files, text=PRESET, name="gulf.yaml"):
+    path = own_files / name
+    path.write_text(text.format(root=own_files))
+    return path
+
+
+def test_a_preset_of_ones_own_files_runs_the_study_through_the_notebooks(own_files, tmp_path):
+    preset = _preset(own_files)
+    pipeline.run_pipeline(str(preset), figures_dir=tmp_path, progress=False)
+    out = tmp_path / "gulf"
+    records = json.loads((tmp_path / "manifest.json").read_text())
+    made = {r["notebook"] for r in records.values()}
+    assert made == {"01_stranding_study.ipynb", "02_obstacles.ipynb", "04_missions.ipynb",
+                    "05_controller_benchmark.ipynb", "06_statistics.ipynb"}
+    caption = (out / "table1.md").read_text()
+    assert "REAL hindcast" in caption and "copernicus" in caption and "hycom" in caption
+    # the missions lie in the user's region, and the obstacles are the user's GEBCO's
+    # plus the archive's land (island cells have no velocity)
+    import xarray as xr
+
+    with xr.open_dataset(out / "missions.nc") as ms:
+        assert ((ms.start_lon >= -89.5) & (ms.start_lon <= -84.5)).all()
+        assert ((ms.start_lat >= 25.5) & (ms.start_lat <= 30.0)).all()
+    with xr.open_dataset(out / "data" / "obstacles_gulf.nc") as ob:  # notebook 02's
+        assert ob.attrs["elevation_source"].endswith("gebco.nc")
+        assert bool(ob.obstacle.sel(lon=-87.0, lat=27.0, method="nearest"))  # the island
+        assert not bool(ob.obstacle.sel(lon=-86.5, lat=26.0, method="nearest"))  # open sea
+    # every figure shows the user's waters and reads cleanly (issue 24's render checks)
+    from strandrisk.plotting.figure_file import read_record
+
+    region = (-89.5, -84.5, 25.5, 30.0)
+    pngs = sorted(out.glob("*.png"))
+    assert {"fig_missions_map.png", "stranding_rate_map.png", "fig_obstacles.png"} <= {
+        p.name for p in pngs}
+    for p in pngs:
+        rec = read_record(p)
+        assert rec is not None and rec["overlaps"] == [], (p.name, rec and rec["overlaps"])
+        for m in rec["maps"]:
+            e = m["extent"]
+            assert (e[0] >= region[0] - 1e-6 and e[1] <= region[1] + 1e-6
+                    and e[2] >= region[2] - 1e-6 and e[3] <= region[3] + 1e-6), (p.name, e)
+
+
+def test_cells_without_a_velocity_in_the_archive_are_obstacles(own_files):
+    from strandrisk.repro.scenario import from_preset
+
+    ob = from_preset(str(_preset(own_files)))
+    obstacles = ob.obstacles()
+    at = dict(method="nearest")
+    assert bool(obstacles.obstacle.sel(lon=-85.5, lat=26.0, **at))  # the archive's NaN patch
+    assert float(obstacles.elevation_m.sel(lon=-85.5, lat=26.0, **at)) < -2000  # deep water
+    assert not bool(obstacles.obstacle.sel(lon=-86.5, lat=26.0, **at))
+    assert "no velocity in the hindcast" in str(obstacles.attrs)
+
+
+def test_the_benchmark_command_takes_the_same_preset(own_files, tmp_path):
+    preset = _preset(own_files)
+    r = subprocess.run([sys.executable, "-m", "strandrisk.cli", "benchmark", "--preset",
+                        str(preset), "--results", str(tmp_path / "store"), "--scheduler",
+                        "serial", "--controllers", "MTR", "Floating"],
+                       capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "4 records" in r.stdout
+
+
+@pytest.mark.parametrize("change, key", [
+    ("region: [-95.0, -84.5, 25.5, 30.0]", "region"),
+    ("period_start: \"2022-05-01\"", "period_start"),
+    ("study_end: \"2022-07-01T00:00\"", "study_end"),
+])
+def test_a_region_or_period_outside_the_files_is_one_line(own_files, change, key):
+    key0 = change.split(":")[0]
+    text = "\n".join(change if line.startswith(key0 + ":") else line
+                     for line in PRESET.splitlines())
+    path = _preset(own_files, text, f"bad_{key}.yaml")
+    with pytest.raises(PresetError) as err:
+        load_preset(str(path))
+    assert f"key '{key}'" in str(err.value) and "\n" not in str(err.value)
+    assert "is outside" in str(err.value)
+
+
+def test_a_region_outside_the_embedded_extracts_needs_an_elevation_file(own_files):
+    text = "\n".join(line for line in PRESET.splitlines()
+                     if not line.startswith("elevation_path"))
+    path = _preset(own_files, text, "no_elevation.yaml")
+    with pytest.raises(PresetError, match="key 'region' .* outside the embedded elevation "
+                       "extracts .* set elevation_path"):
+        load_preset(str(path))
+
+
+def test_without_forecasts_the_plans_use_persistence_of_the_hindcast(own_files):
+    from strandrisk.fields.currents import FileCurrentSource
+    from strandrisk.repro.scenario import Scenario
+
+    src = FileCurrentSource(str(own_files / "copernicus" / "*.nc"), persistence=True)
+    issued = T0 + 30 * HOUR
+    box = (-88.0, -86.0, 26.0, 27.5)
+    fc = src.forecast(issued, box)
+    assert fc.attrs["forecast_kind"] == "persistence of the hindcast"
+    assert np.datetime64(fc.attrs["forecast_issued"]) == T0 + 24 * HOUR  # the day's run
+    u = fc.u.values
+    assert (u == u[:1]).all() and fc.sizes["time"] == 121  # held over 5 days, hourly
+    truth = src.hindcast(T0 + 24 * HOUR, T0 + 24 * HOUR, box).u.sel(time=T0 + 24 * HOUR)
+    np.testing.assert_array_equal(u[0], truth.values)
+    later = src.hindcast(T0 + 48 * HOUR, T0 + 48 * HOUR, box).u.sel(time=T0 + 48 * HOUR)
+    assert not np.allclose(later.values, truth.values)  # the truth moves on; the plan not
+    label = Scenario(name="x", region=(-89.5, -84.5, 25.5, 30.0),
+                     hindcast_paths=str(own_files / "copernicus" / "*.nc"),
+                     elevation_path=str(own_files / "gebco.nc")).data_label
+    assert "persistence forecasts" in label and "REAL hindcast" in label
