@@ -7,11 +7,11 @@ shallow water), hazard layers (shipping lanes, a garbage patch) and the embedded
 extracts. Imports no other wing.
 """
 
-import importlib
+from .exports import lazy
 
-#: Public name -> the module of this wing that defines it. Imported on first use:
-#: importing the wing (as `strandrisk.fields.paths` does for the command line) loads no xarray, so
-#: the command refuses a bad preset in well under a second.
+#: Public name -> the module of this wing that defines it, imported on first use
+#: (`exports`): importing the wing (as `strandrisk.fields.paths` does for the command
+#: line) loads no xarray, so the command refuses a bad preset in well under a second.
 _EXPORTS = {
     "distance_map_km": "bathymetry",
     "load_obstacles": "bathymetry",
@@ -39,13 +39,4 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name):
-    if name in _EXPORTS:
-        value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_EXPORTS))
+__getattr__, __dir__ = lazy(__name__, _EXPORTS)

@@ -6,11 +6,11 @@ numbered notebooks with it headlessly (papermill), recording every product in
 ``figures/MANIFEST.md``. Imports every wing.
 """
 
-import importlib
+from ..fields.exports import lazy
 
-#: Public name -> the module of this wing that defines it. Imported on first use:
-#: the preset checks (`presets`, `preset_keys`) load no JAX, so a bad preset is refused in well
-#: under a second.
+#: Public name -> the module of this wing that defines it, imported on first use
+#: (`strandrisk.fields.exports`): the preset checks load no JAX, so a bad preset is
+#: refused in well under a second.
 _EXPORTS = {
     "PipelineError": "pipeline",
     "run_pipeline": "pipeline",
@@ -25,13 +25,4 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name):
-    if name in _EXPORTS:
-        value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_EXPORTS))
+__getattr__, __dir__ = lazy(__name__, _EXPORTS)

@@ -88,6 +88,19 @@ def _elevation_extent(path: str, name: str):
     return Region(float(lon.min()), float(lon.max()), float(lat.min()), float(lat.max()))
 
 
+def _check_inside(values: dict, name: str, key: str, box, t0, t1) -> None:
+    """``region`` (needed) and every period key inside the real data of ``key``."""
+    src = values[key]
+    if values.get("region") is None:
+        raise PresetError(f"{name}: key 'region' is needed with {key}={src!r} (the data "
+                          f"cover {tuple(round(x, 4) for x in box)})")
+    r = as_region(values["region"])
+    if not inside(r, box):
+        raise PresetError(f"{name}: key 'region' {tuple(r)} is outside {src} "
+                          f"(cells {tuple(round(x, 4) for x in box)})")
+    _check_periods(values, name, src, t0, t1)
+
+
 def _check_periods(values: dict, name: str, source: str, t0, t1) -> None:
     for key in ("period_start", "period_end", "study_start", "study_end"):
         if values.get(key):
@@ -129,26 +142,10 @@ def check_preset(values: dict, name: str = "preset") -> None:
         if other:
             raise PresetError(f"{name}: key '{other[0]}' sets another current source, but "
                               f"ssh_paths={ssh!r} sets real currents; give one of them")
-        box, t0, t1 = _ssh_extent(resolve_data_path(ssh), name)
-        if region is None:
-            raise PresetError(f"{name}: key 'region' is needed with ssh_paths={ssh!r} (the "
-                              f"file covers {tuple(round(x, 4) for x in box)})")
-        r = as_region(region)
-        if not inside(r, box):
-            raise PresetError(f"{name}: key 'region' {tuple(r)} is outside {ssh} "
-                              f"(cells {tuple(round(x, 4) for x in box)})")
-        _check_periods(values, name, ssh, t0, t1)
+        _check_inside(values, name, "ssh_paths", *_ssh_extent(resolve_data_path(ssh), name))
     elif hind:
         _refuse_synthetic_keys(values, name, "hindcast_paths")
-        box, t0, t1 = _hindcast_extent(hind, name)
-        if region is None:
-            raise PresetError(f"{name}: key 'region' is needed with hindcast_paths={hind!r} "
-                              f"(the files cover {tuple(round(x, 4) for x in box)})")
-        r = as_region(region)
-        if not inside(r, box):
-            raise PresetError(f"{name}: key 'region' {tuple(r)} is outside {hind} "
-                              f"(cells {tuple(round(x, 4) for x in box)})")
-        _check_periods(values, name, hind, t0, t1)
+        _check_inside(values, name, "hindcast_paths", *_hindcast_extent(hind, name))
     elif region is not None:
         r = as_region(region)
         if not inside(r, PAPER_REGION):
