@@ -218,17 +218,23 @@ def test_the_turning_outflow_edge_arrives_no_faster_than_the_bound():
         assert early <= tol * cell_h, (name, early / cell_h)
 
 
-# The second early arrival in a turning current (found by hypothesis): the free solve
-# (no obstacles) reached 18 cells beside the disc at once at hours 18-31 of 48, 5.1
-# cells' crossing time under the kinematic bound, the disc 2-3 cells from the box's
-# corner. Cause: the frozen extension's ``sigma`` read the current at the frozen cell's
-# centre, up to 4 cells inside the disc, where the wave ran the other way than on the
-# edge. Fixed by reading the edge's current (`target_edge.edge_currents`): 0.4 cells.
+# Known open (issue 20): the second early arrival in a turning current (found by
+# hypothesis): the free solve (no obstacles) reaches 18 cells beside the disc at once at
+# hours 18-31 of 48, 5.1 cells' crossing time under the kinematic bound, the disc 2-3
+# cells from the box's corner. Cause: the frozen extension's ``sigma`` reads the current
+# at the frozen cell's centre, up to 4 cells inside the disc, where the wave runs the
+# other way than on the edge. Reading the edge's current instead fixes it (0.4 cells;
+# 200 turning currents: worst 5.54 -> 2.66) but was not kept: beside coasts the edge's
+# bilinear stencil reads land, and on med2005 MTR then stranded in 16 of 300 missions
+# instead of 10 (on the 118 missions both drew: 10 against 6), two of them on a perfect
+# forecast from starts the old plan reached. Strict: a fix turns it red.
 TURNING_CORNER = {"speed": 0.5, "heading": 1.0, "wave": 0.75, "k_deg": 0.5,
                   "phase": 0.0078125, "turn": 0.5, "kind": "shoals", "tx": 7, "ty": 6,
                   "seed": 0}
 
 
+@pytest.mark.xfail(strict=True, reason="issue 20: early arrival at mid-horizon beside the "
+                   "disc in a turning current (the extension reads the cell centre's current)")
 def test_the_turning_current_beside_the_corner_arrives_no_faster_than_the_bound():
     ds, target, _, sol, free = _solves(TURNING_CORNER)
     bound_h, cell_h = kinematic_bound_h(ds, target)
@@ -256,9 +262,8 @@ def _turning_cases(n, seed):
 
 
 #: Open water in a turning current. Measured over 200 of these cases (seed 0): at most
-#: 2.66 cells, p99 0.46; the worst a front running ahead by numerical diffusion along a
-#: jet's core 15-25 cells from the disc (5.54 and p99 2.78 before the edge's current).
-#: Among obstacles at most 1.84 (2.10 before).
+#: 5.54 cells, p99 2.78, 3 cases above 2 cells (the corner family of the xfail above);
+#: among obstacles at most 2.10. These 40 (seed 2026): all within 3 cells.
 TURNING_EARLY_CELLS = 3.0
 
 

@@ -965,15 +965,9 @@ def _setup(cur, lat, lon, target, obstacles, s, t0, t1, u_max_mps, disturbance_m
     if signed:
         h_m = 1.0 / min(inv_dx.min(), inv_dy)  # the largest cell side, m
         tgt_geom = target_edge.edge_geometry(LON2, LAT2, (t_lon, t_lat, t_r), h_m=h_m)
-        # sigma is the closing speed on the edge: the extension reads the edge's current
-        # (frozen cells and the terminal's tent), the dynamics outside their own.
-        tent = tgt_geom[0] < 6.0 * h_m
-        u_edge, v_edge = target_edge.edge_currents(u_arr, v_arr, tgt_geom, lon, lat, tent)
-        g0 = target_edge.steepened_terminal(g0, tgt_geom, target_mask, u_edge, v_edge,
+        g0 = target_edge.steepened_terminal(g0, tgt_geom, target_mask, u_arr, v_arr,
                                             field_s, span_s, ueff,
                                             s.target_sigma_min * ueff, h_m)
-        u_arr = np.where(target_mask, u_edge, u_arr)
-        v_arr = np.where(target_mask, v_edge, v_arr)
     else:  # the staircase: frozen at D* = 0 (phi = 0), no slopes inside
         tgt_geom = np.zeros((3, *target_mask.shape), np.float32)
     budget_s = w_hazard * span_s  # hazard: J <= budget is the reachable set (hazard_cost)

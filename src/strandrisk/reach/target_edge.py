@@ -59,46 +59,6 @@ def edge_geometry(lon2, lat2, target, h_m):
                      np.where(use, g_y / g, 0.0)]).astype(np.float32)
 
 
-def edge_currents(u, v, geom, lon, lat, cells):
-    """``u, v`` (nt, ny, nx) with each of ``cells`` holding the current at its nearest
-    point of the disc's edge (bilinear in space, every field time).
-
-    ``sigma = ueff - v . n`` is the speed at which the best heading closes the edge,
-    so ``v`` is the current *on the edge*, not at the cell's centre: a frozen cell
-    lies up to 4 cells inside, where a wave or a front may run the other way. With
-    the centre's current, a frozen cell 3 cells east of the centre read an outflow of
-    0.2 m/s while the edge beside it was still (a convergence line on the edge):
-    slopes of 0 and of ``1 / sigma_min`` side by side, and as the wave moved with
-    the turning current the cells outside fell through the steep ones, reached 5 cells'
-    crossing time faster than thrust plus the fastest current allows (issue 20; 0.4
-    with the edge's current). The cells outside keep their own currents for the
-    dynamics: only the extension's ``sigma`` reads these.
-
-    Parameters
-    ----------
-    u, v : (nt, ny, nx) arrays, m/s
-    geom : (3, ny, nx) array
-        `edge_geometry`: signed distance (m) and outward unit normal.
-    lon, lat : 1-D arrays
-        The grid's evenly spaced axes (degrees).
-    cells : (ny, nx) bool array
-        Where to sample the edge (the frozen cells, the terminal's tent).
-    """
-    ii, jj = np.nonzero(cells)
-    phi, n_x, n_y = (geom[c][ii, jj].astype(np.float64) for c in range(3))
-    lat_c = lat[ii]
-    lon_e = lon[jj] - phi * n_x / (M_PER_DEG * np.cos(np.deg2rad(lat_c)))
-    lat_e = lat_c - phi * n_y / M_PER_DEG
-    coords = [(lat_e - lat[0]) / (lat[1] - lat[0]), (lon_e - lon[0]) / (lon[1] - lon[0])]
-    out = []
-    for a in (u, v):
-        a = np.array(a, copy=True)
-        for k in range(a.shape[0]):
-            a[k, ii, jj] = ndimage.map_coordinates(a[k], coords, order=1, mode="nearest")
-        out.append(a)
-    return out[0], out[1]
-
-
 def steepened_terminal(g0, geom, frozen, u, v, field_s, t_end_s, ueff, sigma_min, h_m):
     """``g0`` raised to the edge's extension ``phi / sigma + 1 s`` outside the disc.
 
