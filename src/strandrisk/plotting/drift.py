@@ -62,12 +62,12 @@ def plot_rate_map(rates: xr.Dataset, obstacles=None, ax=None, *, region=None, ti
     ax.add_feature(coastline_feature(), zorder=2.5)
     plt.colorbar(m, ax=ax, shrink=0.8, label=f"stranded within {rates.attrs['days']:g} days [%]")
     if obstacles is not None:
-        plot_obstacles(ax, obstacles, alpha=0.9, zorder=3)
+        plot_obstacles(ax, obstacles, alpha=1.0, zorder=3)  # opaque: no bin shows through
         from matplotlib.patches import Patch
 
         from .legends import figure_legend
 
-        figure_legend(ax.figure, [Patch(color=OBSTACLE_COLOUR, alpha=0.9)],
+        figure_legend(ax.figure, [Patch(color=OBSTACLE_COLOUR)],
                       ["obstacle (shallow water)"])
     if title:  # after the colour bar has taken its room: wrapped to the map's width
         set_wrapped_title(ax, title)
