@@ -43,7 +43,7 @@ import xarray as xr
 
 from .geostrophy import SSH_NAMES, geostrophic_currents
 from .grid import as_region, wrap_lon
-from .schema import DIMS, LAT, LON, TIME, VELOCITY_UNITS, bracket, check_currents
+from .schema import DIMS, LAT, LON, TIME, VELOCITY_UNITS, bracket, check_currents, held
 
 #: Velocity variable pairs by layout, in order of preference.
 LAYOUT_VARIABLES = (
@@ -689,11 +689,7 @@ class FileCurrentSource:
         if path is None and self.persistence:  # the analysis at t_run, held
             snap = self._cut(self._parts, t_run, t_run, region, "forecast",
                              _describe(self.hindcast_files))
-            snap = snap.sel({TIME: [t_run]})
-            step = np.timedelta64(1, "h")
-            times = t_run + np.arange(int(self.horizon // step) + 1) * step
-            out = snap.isel({TIME: np.zeros(times.size, dtype=int)}).assign_coords(
-                {TIME: times.astype("datetime64[ns]")})
+            out = held(snap, t_run, self.horizon, np.timedelta64(1, "h"))
             out.attrs["forecast_kind"] = "persistence of the hindcast"
         elif path is None:  # perfect forecast cut from the hindcast
             end = min(t_run + self.horizon, self.end)

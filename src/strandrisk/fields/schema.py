@@ -139,6 +139,21 @@ def bracket(axis, lo, hi) -> slice:
     return slice(i0, max(i1, i0) + 1)
 
 
+def held(ds, issued, horizon, step):
+    """Persistence: the level ``issued`` of ``ds`` repeated every ``step`` over ``horizon``.
+
+    Time levels ``issued, issued + step, ..., issued + horizon``; ``ds`` must hold the
+    level ``issued`` exactly. Shared by the persistence forecasts of an in-memory truth
+    (`sources.PersistenceSource`) and of a file archive (`currents.FileCurrentSource`
+    without forecast runs).
+    """
+    issued = np.datetime64(issued, "ns")
+    snap = ds.sel({TIME: [issued]})
+    n = int(np.timedelta64(horizon, "ns") // np.timedelta64(step, "ns")) + 1
+    times = issued + np.arange(n) * np.timedelta64(step, "ns")
+    return snap.isel({TIME: np.zeros(n, dtype=int)}).assign_coords({TIME: times})
+
+
 def to_seconds(t, t_ref) -> np.ndarray:
     """Seconds from ``t_ref`` to datetime64 ``t`` (float64)."""
     dt = np.asarray(t).astype("datetime64[ns]") - np.datetime64(t_ref, "ns")

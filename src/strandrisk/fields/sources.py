@@ -13,7 +13,7 @@ import numpy as np
 import xarray as xr
 
 from .grid import as_region
-from .schema import LAT, LON, TIME, bracket, check_currents
+from .schema import LAT, LON, TIME, bracket, check_currents, held
 
 _FIVE_DAYS = np.timedelta64(5, "D")
 _ONE_DAY = np.timedelta64(1, "D")
@@ -147,11 +147,8 @@ class PersistenceSource(DatasetSource):
         if issued not in valid:
             raise ValueError(f"forecast: {issued} is not an issue time; issued every "
                              f"{self.issue_every} from {valid[0]} to {valid[-1]}")
-        snap = self._cut(self.truth, issued, issued, region, "forecast")
-        snap = snap.sel({TIME: [np.datetime64(issued, "ns")]})
-        n = int(self.horizon // self.issue_every) + 1
-        times = (issued + np.arange(n) * self.issue_every).astype("datetime64[ns]")
-        out = snap.isel({TIME: np.zeros(n, dtype=int)}).assign_coords({TIME: times})
+        out = held(self._cut(self.truth, issued, issued, region, "forecast"), issued,
+                   self.horizon, self.issue_every)
         out.attrs = {**self.truth.attrs, "forecast_issued": str(issued),
                      "forecast_kind": "persistence: the analysis of the issue time held "
                                       f"for {self.horizon.astype('timedelta64[h]')}",
