@@ -42,13 +42,13 @@ def _benchmark(args) -> int:
     from .repro.presets import load_preset
 
     try:
-        load_preset(args.preset)  # every key checked before JAX is even imported
+        values = load_preset(args.preset)  # every key checked before JAX is even imported
         bad = [c for c in args.controllers or () if not known_controller(c)]
         if bad:
             raise ValueError(f"--controllers: names no controller: {bad[0]!r}")
         from .repro.scenario import from_preset
 
-        df = from_preset(args.preset).run_benchmark(
+        df = from_preset(args.preset, values).run_benchmark(
             args.results, controllers=args.controllers, scheduler=args.scheduler,
             workers=args.workers, hazard_half_width_km=args.hazard_half_width_km,
             perfect_forecast=args.perfect_forecast)

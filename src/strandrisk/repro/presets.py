@@ -119,20 +119,28 @@ def _refuse_synthetic_keys(values: dict, name: str, key: str) -> None:
 
 
 def check_preset(values: dict, name: str = "preset") -> None:
+    """Refuse a preset with a bad key or one that leaves its data, in one line.
+
+    Every key's type and range (`preset_keys.check_keys`; keys it does not know pass
+    here, `load_preset` refuses them), then the data's extent (`check_data`).
+    """
+    from ..fields import paths
+
+    check_keys(values, name, paths.ROOT, unknown_ok=True)
+    check_data(values, name)
+
+
+def check_data(values: dict, name: str = "preset") -> None:
     """Refuse a preset that mixes the regions or leaves its data, in one line.
 
-    Every key's type and range first (`preset_keys.check_keys`; keys it does not know
-    pass here, `load_preset` refuses them), then the data's extent. With ``ssh_paths``
-    or ``hindcast_paths`` (real currents) the synthetic ocean's keys
+    The keys themselves are checked already (`check_keys`). With ``ssh_paths`` or
+    ``hindcast_paths`` (real currents) the synthetic ocean's keys
     (`SYNTHETIC_ONLY_KEYS`) are refused, and ``region`` and the periods must lie inside
     the files; without them, ``region`` must lie inside the synthetic ocean's (the
     paper's) region. The obstacles: ``region`` must lie inside ``elevation_path``'s
     file, or without it inside an embedded elevation extract (the paper's region, the
     Mediterranean).
     """
-    from ..fields import paths
-
-    check_keys(values, name, paths.ROOT, unknown_ok=True)
     region = values.get("region")
     ssh = values.get("ssh_paths") or ""
     hind = values.get("hindcast_paths") or ""
@@ -189,7 +197,7 @@ def load_preset(name: str, notebooks_dir: Path = NOTEBOOKS_DIR) -> dict:
 
     Every key is checked here (`preset_keys`: type, unit, range, the rules between keys,
     paths that exist; unknown keys with the nearest known one), then the region and
-    periods against the data (`check_preset`), before any work.
+    periods against the data (`check_data`), before any work.
 
     Raises
     ------
@@ -225,5 +233,5 @@ def load_preset(name: str, notebooks_dir: Path = NOTEBOOKS_DIR) -> dict:
     # (`pipeline.plan_runs`), its known ones checked here all the same.
     own = Path(notebooks_dir).resolve() == Path(NOTEBOOKS_DIR).resolve()
     check_keys(data, str(path), paths.ROOT, unknown_ok=not own)
-    check_preset(data, str(path))
+    check_data(data, str(path))
     return data

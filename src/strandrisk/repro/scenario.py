@@ -38,7 +38,7 @@ from ..study.benchmark import BenchmarkSettings
 from ..study.controllers import CONTROLLERS
 from ..study.missions import MissionSettings
 from .preset_keys import check_keys
-from .presets import FILE_KEYS, check_preset, inside, load_preset, resolve_data_path
+from .presets import FILE_KEYS, check_data, inside, load_preset, resolve_data_path
 
 
 @dataclass(frozen=True)
@@ -74,7 +74,7 @@ class Scenario:
                    unknown_ok=True)
         values = {k: getattr(self, k) for k in ("region", "ssh_paths", "period_start",
                                                  "period_end", "elevation_path", *FILE_KEYS)}
-        check_preset({k: v for k, v in values.items() if v}, where)
+        check_data({k: v for k, v in values.items() if v}, where)
 
     @property
     def study_region(self):
@@ -97,16 +97,15 @@ class Scenario:
 
     @property
     def data_label(self) -> str:
-        """What the currents are, for every figure and table (REAL or SYNTHETIC)."""
-        if self.ssh_paths:
-            from ..fields.sources import REAL_MED_LABEL
+        """What the currents are, for every figure and table (REAL or SYNTHETIC).
 
-            return f"{REAL_MED_LABEL}, persistence forecasts"
-        if self.hindcast_paths:
-            fc = (f"REAL forecasts {self.forecast_dir}" if self.forecast_dir
-                  else "persistence forecasts")
-            return f"REAL hindcast {self.hindcast_paths}, {fc}"
-        return "SYNTHETIC ocean"
+        The truth (`truth_label`) and, for real currents, the forecasts planned on.
+        """
+        if not (self.ssh_paths or self.hindcast_paths):
+            return self.truth_label  # the synthetic ocean's own forecasts
+        fc = (f"REAL forecasts {self.forecast_dir}" if self.hindcast_paths and self.forecast_dir
+              else "persistence forecasts")
+        return f"{self.truth_label}, {fc}"
 
     def source(self):
         """The current source: real SSH or archives when given, else the synthetic ocean."""
@@ -138,10 +137,11 @@ class Scenario:
         if self.hindcast_paths:  # the archive's cells without a velocity are obstacles too
             ob = load_obstacles(box, resolution_deg=self.study_resolution_deg,
                                 elevation=elevation)
-            a, pad = self.source().region, box.pad(0.5)  # the land just beyond, as it reaches
+            src, pad = self.source(), box.pad(0.5)  # the land just beyond, as it reaches
+            a = src.region
             cut = (max(pad.lon_min, a[0]), min(pad.lon_max, a[1]), max(pad.lat_min, a[2]),
                    min(pad.lat_max, a[3]))
-            return add_obstacles(ob, self.source().land_mask(cut),
+            return add_obstacles(ob, src.land_mask(cut),
                                  f"no velocity in the hindcast {self.hindcast_paths}")
         if not self.ssh_paths:
             return load_obstacles(box, resolution_deg=self.study_resolution_deg,
@@ -235,11 +235,15 @@ class Scenario:
                 client.close()
 
 
-def from_preset(preset: str) -> Scenario:
+def from_preset(preset: str, values: dict | None = None) -> Scenario:
     """The `Scenario` of a preset (name or YAML path); keys it does not know are ignored
     here (they belong to other notebooks).
+
+    ``values``: the preset as `load_preset` returned it, if the caller has it already
+    (it is read and checked only once).
     """
-    values = load_preset(preset)  # every key checked (preset_keys), the data's extent too
+    if values is None:
+        values = load_preset(preset)  # every key checked (preset_keys), the data's extent
     known = {f for f in Scenario.__dataclass_fields__ if f != "name"}
     kwargs = {k: v for k, v in values.items() if k in known}
     for key in ("hindcast_paths", "forecast_dir", "ssh_paths", "elevation_path"):  # "": none
