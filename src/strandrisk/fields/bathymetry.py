@@ -733,6 +733,12 @@ def _extent(da: xr.DataArray):
     return (lon.min(), lon.max()), (lat.min(), lat.max())
 
 
+def elevation_region(da: xr.DataArray):
+    """The `Region` an elevation (or mask) covers, lon wrapped to [-180, 180)."""
+    (lon0, lon1), (lat0, lat1) = _extent(da)
+    return as_region((float(lon0), float(lon1), float(lat0), float(lat1)))
+
+
 def mask_variants(region=None, *, resolution_deg: float = PAPER_RESOLUTION_DEG,
                   threshold_m: float = DEFAULT_THRESHOLD_M, elevation=None) -> xr.Dataset:
     """The ``threshold_m`` obstacle mask from point-sampled and max-coarsened elevation.

@@ -110,7 +110,7 @@ def plot_outcome_maps(results: pd.DataFrame, missions, obstacles, *, region=None
     region = missions_region(missions) if region is None else region
     from cartopy import crs as ccrs
 
-    from .maps import plot_obstacles
+    from .maps import plot_obstacles, set_wrapped_title
 
     controllers = [c for c in (controllers or CONTROLLERS) if c in set(results.controller)]
     nrows = int(np.ceil(len(controllers) / ncols))
@@ -127,8 +127,6 @@ def plot_outcome_maps(results: pd.DataFrame, missions, obstacles, *, region=None
             ax.scatter(pts.start_lon, pts.start_lat, s=8, color=colour,
                        transform=ccrs.PlateCarree(), zorder=3)
             counts.append(f"{len(pts)} {outcome.replace('_', ' ')}")
-        from .maps import set_wrapped_title
-
         set_wrapped_title(ax, f"{name}: {', '.join(counts)}", 9)
     fig.tight_layout()
     handles = [plt.Line2D([], [], ls="", marker="o", ms=5, color=c)

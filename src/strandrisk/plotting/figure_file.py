@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .legends import overlaps, text_overlaps
+from .legends import overlaps, text_artists, text_overlaps
 
 #: The PNG text chunk that holds the record.
 RECORD_KEY = "strandrisk"
@@ -52,13 +52,7 @@ def figure_record(fig, *, tight: bool) -> dict:
             maps.append({"title": ax.get_title(),
                          "extent": [float(x) for x in ax.get_extent()],
                          "points": _points_bbox(ax)})
-    texts = [t.get_text() for t in fig.texts if t.get_text().strip()]
-    if getattr(fig, "_suptitle", None) is not None and fig._suptitle not in fig.texts:
-        texts.append(fig._suptitle.get_text())
-    for ax in fig.axes:
-        texts += [t.get_text() for t in (ax.title, ax._left_title, ax._right_title,
-                                         ax.xaxis.label, ax.yaxis.label)
-                  if t.get_text().strip()]
+    texts = [t.get_text() for _, t, _ in text_artists(fig)]
     return {"maps": maps, "texts": texts,
             "overlaps": text_overlaps(fig, tight=tight) + overlaps(fig, tight=tight)}
 

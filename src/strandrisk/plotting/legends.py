@@ -85,27 +85,32 @@ def _area(a, b) -> float:
     return 0.0 if inter is None else max(inter.width, 0.0) * max(inter.height, 0.0)
 
 
+def text_artists(fig):
+    """(kind, text artist, owner) of every non-empty title and axis label of ``fig``.
+
+    The figure's own texts (suptitle included) have owner None, each axes' titles and
+    labels (a colour bar's label is its axes' y label) that axes.
+    """
+    figure_texts = list(fig.texts)
+    if getattr(fig, "_suptitle", None) is not None and fig._suptitle not in figure_texts:
+        figure_texts.append(fig._suptitle)
+    found = [("figure text", t, None) for t in figure_texts]
+    for ax in fig.axes:
+        found += [(kind, t, ax) for kind, t in (
+            ("title", ax.title), ("left title", ax._left_title),
+            ("right title", ax._right_title), ("x label", ax.xaxis.label),
+            ("y label", ax.yaxis.label))]
+    return [(k, t, o) for k, t, o in found if t.get_text().strip()]
+
+
 def _texts(fig, renderer):
     """(name, window box, owner) of every title, axis label and legend of ``fig``.
 
     ``owner`` is the axes a text belongs to (None for the figure's own texts): a
     title may touch its own axes' frame, not another axes (a colour bar, a panel).
     """
-    out = []
-    figure_texts = list(fig.texts)
-    if getattr(fig, "_suptitle", None) is not None and fig._suptitle not in figure_texts:
-        figure_texts.append(fig._suptitle)
-    for t in figure_texts:
-        if t.get_visible() and t.get_text().strip():
-            out.append((f"figure text '{t.get_text()[:50]}'", t.get_window_extent(renderer),
-                        None))
-    for ax in fig.axes:
-        for kind, t in (("title", ax.title), ("left title", ax._left_title),
-                        ("right title", ax._right_title), ("x label", ax.xaxis.label),
-                        ("y label", ax.yaxis.label)):
-            if t.get_visible() and t.get_text().strip():
-                out.append((f"{kind} '{t.get_text()[:50]}'", t.get_window_extent(renderer),
-                            ax))
+    out = [(f"{kind} '{t.get_text()[:50]}'", t.get_window_extent(renderer), owner)
+           for kind, t, owner in text_artists(fig) if t.get_visible()]
     for leg in legends_of(fig):
         name = ", ".join(t.get_text() for t in leg.get_texts())[:50]
         out.append((f"legend [{name}]", leg.get_window_extent(renderer), None))

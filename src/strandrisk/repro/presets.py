@@ -76,16 +76,12 @@ def _hindcast_extent(paths: str, name: str):
 
 def _elevation_extent(path: str, name: str):
     """The region an elevation file covers (lon in [-180, 180])."""
-    from ..fields.bathymetry import open_elevation
-    from ..fields.grid import Region, wrap_lon
+    from ..fields.bathymetry import elevation_region, open_elevation
 
     try:
-        el = open_elevation(resolve_data_path(path))
+        return elevation_region(open_elevation(resolve_data_path(path)))
     except ValueError as err:
         raise PresetError(f"{name}: key 'elevation_path': {err}") from None
-    lon = wrap_lon(el["lon"].values)
-    lat = el["lat"].values
-    return Region(float(lon.min()), float(lon.max()), float(lat.min()), float(lat.max()))
 
 
 def _check_inside(values: dict, name: str, key: str, box, t0, t1) -> None:
