@@ -33,12 +33,16 @@ def _hours(times, epoch):
     return (np.asarray(times, "datetime64[ns]") - np.datetime64(epoch, "ns")) / HOUR
 
 
-def _fields(lon, lat, times, depth, land, nan_once):
+def _fields(lon, lat, times, depth, land, nan_once, uv=None):
+    """(time, depth, lat, lon) velocities: ``truth_u``/``truth_v``, or the surface
+    fields ``uv`` (each (time, lat, lon)), deeper levels differing, NaN on ``land``."""
     t_h = _hours(times, T0)[:, None, None, None]
     k = np.arange(len(depth))[None, :, None, None]
     lo, la = np.meshgrid(lon, lat)
-    u = truth_u(lo, la, t_h) + 0.2 * k  # deeper levels differ: surface must be chosen
-    v = truth_v(lo, la, t_h) - 0.1 * k
+    if uv is None:
+        uv = truth_u(lo, la, t_h[:, 0]), truth_v(lo, la, t_h[:, 0])
+    u = np.asarray(uv[0])[:, None] + 0.2 * k  # deeper levels differ: surface must be chosen
+    v = np.asarray(uv[1])[:, None] - 0.1 * k
     u = np.array(np.broadcast_to(u, (len(times), len(depth), len(lat), len(lon))))
     v = np.array(np.broadcast_to(v, u.shape))
     if land is not None:
@@ -54,12 +58,16 @@ def _fields(lon, lat, times, depth, land, nan_once):
 def write_hycom(path, *, lon=None, lat=None, times=None, depth=(0.0, 2.0, 4.0), land=None,
                 nan_once=None, units="m/s", run_time=None, global_attrs=None,
                 scale=1.0, names=("water_u", "water_v"), u_override=None,
-                standard_names=("eastward_sea_water_velocity", "northward_sea_water_velocity")):
-    """A HYCOM GOFS 3.1 style file: int16 water_u/water_v, lon 0..360, NaN land."""
+                standard_names=("eastward_sea_water_velocity", "northward_sea_water_velocity"),
+                uv=None):
+    """A HYCOM GOFS 3.1 style file: int16 water_u/water_v, lon 0..360, NaN land.
+
+    ``uv``: the surface velocities (each (time, lat, lon)) instead of ``truth_u/v``.
+    """
     lon = np.arange(200.0, 206.0 + 1e-9, 0.5) if lon is None else np.asarray(lon)
     lat = np.arange(20.0, 23.0 + 1e-9, 0.5) if lat is None else np.asarray(lat)
     times = T0 + np.arange(6) * 3 * HOUR if times is None else np.asarray(times, "datetime64[ns]")
-    u, v = _fields(lon, lat, times, depth, land, nan_once)
+    u, v = _fields(lon, lat, times, depth, land, nan_once, uv)
     if u_override is not None:
         u = u_override
     with netCDF4.Dataset(path, "w") as nc:
@@ -101,15 +109,19 @@ def write_hycom(path, *, lon=None, lat=None, times=None, depth=(0.0, 2.0, 4.0), 
 
 
 def write_copernicus(path, *, lon=None, lat=None, times=None, names=("utotal", "vtotal"),
-                     units="m s-1", scale=1.0, land=None, extra_uo=False):
-    """A CMEMS global merged-uv style file: float32 axes, lon -180..180, NaN land."""
+                     units="m s-1", scale=1.0, land=None, extra_uo=False, uv=None):
+    """A CMEMS global merged-uv style file: float32 axes, lon -180..180, NaN land.
+
+    ``uv``: the surface velocities (each (time, lat, lon)) instead of ``truth_u/v``.
+    """
     lon = (np.float32(-10.0) + np.arange(25, dtype=np.float32) / np.float32(12.0)
            if lon is None else np.asarray(lon, np.float32))
     lat = (np.float32(30.0) + np.arange(13, dtype=np.float32) / np.float32(12.0)
            if lat is None else np.asarray(lat, np.float32))
     times = T0 + np.arange(5) * HOUR if times is None else np.asarray(times, "datetime64[ns]")
     depth = np.array([0.494025, 1.541375], np.float32)
-    u, v = _fields(lon.astype(np.float64), lat.astype(np.float64), times, depth, land, None)
+    u, v = _fields(lon.astype(np.float64), lat.astype(np.float64), times, depth, land, None,
+                   uv)
     with netCDF4.Dataset(path, "w") as nc:
         for dim, n in (("time", len(times)), ("depth", 2), ("latitude", len(lat)),
                        ("longitude", len(lon))):

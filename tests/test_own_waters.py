@@ -1,14 +1,15 @@
 """The whole study in a region of a user's own, from files in the real layouts (issue 25).
 
-The files are written here in the exact layouts of ``../shared/DATA.md`` for a region
-outside both embedded extracts (the Gulf of Mexico, 90W-84W, 25N-30.5N): a Copernicus
-hindcast (`utotal`/`vtotal`, `time, depth, latitude, longitude`, lon -180..180, NaN on
-land, hourly), HYCOM FMRC forecast runs (`water_u`/`water_v` int16, lon 0..360, one
-file per run with its `time_run`) and a GEBCO 2022 elevation file (`elevation` int16 m
-on `lat, lon`). The geography and the currents are made up (a coast in the north, a
-shelf, an island, a loop-current-like gyre); what is tested is that a preset naming
-these files runs notebooks 01, 02, 04, 05 and 06 and `strandrisk benchmark` to the end,
-and that a region or period outside the files is one line naming the key.
+The files are written (by `test_currents`' writers; the GEBCO one here) in the exact
+layouts of ``../shared/DATA.md`` for a region outside both embedded extracts (the Gulf
+of Mexico, 90W-84W, 25N-30.5N): a Copernicus hindcast (`utotal`/`vtotal`, `time, depth,
+latitude, longitude`, lon -180..180, NaN on land, hourly), HYCOM FMRC forecast runs
+(`water_u`/`water_v` int16, lon 0..360, one file per run with its `time_run`) and a
+GEBCO 2022 elevation file (`elevation` int16 m on `lat, lon`). The geography and the
+currents are made up (a coast in the north, a shelf, an island, a loop-current-like
+gyre); what is tested is that a preset naming these files runs notebooks 01, 02, 04, 05
+and 06 and `strandrisk benchmark` to the end, and that a region or period outside the
+files is one line naming the key.
 """
 
 import json
@@ -18,6 +19,7 @@ import sys
 import netCDF4
 import numpy as np
 import pytest
+from test_currents import _hours, write_copernicus, write_hycom
 
 from strandrisk.repro import pipeline
 from strandrisk.repro.preset_keys import PresetError
@@ -52,75 +54,19 @@ def _currents(lon, lat, t_h):
     return u, v
 
 
-def _hours(times, epoch):
-    return (np.asarray(times, "datetime64[ns]") - np.datetime64(epoch, "ns")) / HOUR
-
-
-def write_copernicus(path, times):
-    u, v = _currents(LON, LAT, _hours(times, T0))
-    land = _land(LON, LAT)
-    u[:, land] = np.nan
-    v[:, land] = np.nan
-    with netCDF4.Dataset(path, "w") as nc:
-        for dim, n in (("time", len(times)), ("depth", 1), ("latitude", len(LAT)),
-                       ("longitude", len(LON))):
-            nc.createDimension(dim, n)
-        t = nc.createVariable("time", "f8", ("time",))
-        t.setncatts({"units": "hours since 1950-01-01", "standard_name": "time",
-                     "calendar": "gregorian", "axis": "T"})
-        t[:] = _hours(times, "1950-01-01")
-        for name, vals, std, un in (("depth", np.array([0.494025]), "depth", "m"),
-                                    ("latitude", LAT, "latitude", "degrees_north"),
-                                    ("longitude", LON, "longitude", "degrees_east")):
-            var = nc.createVariable(name, "f4", (name,))
-            var.setncatts({"standard_name": std, "units": un})
-            var[:] = vals
-        for name, data, std in (("utotal", u, "eastward_sea_water_velocity"),
-                                ("vtotal", v, "northward_sea_water_velocity")):
-            var = nc.createVariable(name, "f4", ("time", "depth", "latitude", "longitude"),
-                                    fill_value=np.float32(np.nan))
-            var.setncatts({"standard_name": std, "units": "m s-1"})
-            var[:] = data[:, None].astype("f4")
+def write_copernicus_day(path, times):
+    """The truth in the Copernicus layout (`test_currents.write_copernicus`)."""
+    write_copernicus(path, lon=LON, lat=LAT, times=times, land=_land(LON, LAT),
+                     uv=_currents(LON, LAT, _hours(times, T0)))
 
 
 def write_hycom_run(path, run):
+    """One forecast run in the HYCOM FMRC layout (`test_currents.write_hycom`): 5 days,
+    3-hourly, weaker and offset against the truth (a forecast, not the truth)."""
     times = run + np.arange(0, 121, 3) * HOUR
     u, v = _currents(LON, LAT, _hours(times, T0))
-    u, v = 0.8 * u + 0.03, 0.8 * v - 0.02  # a forecast: not the truth
-    land = _land(LON, LAT)
-    u[:, land] = np.nan
-    v[:, land] = np.nan
-    with netCDF4.Dataset(path, "w") as nc:
-        nc.createDimension("time", None)
-        nc.createDimension("depth", 1)
-        nc.createDimension("lat", len(LAT))
-        nc.createDimension("lon", len(LON))
-        t = nc.createVariable("time", "f8", ("time",))
-        t.setncatts({"long_name": "Valid Time", "units": "hours since 2000-01-01 00:00:00",
-                     "time_origin": "2000-01-01 00:00:00", "calendar": "gregorian",
-                     "axis": "T"})
-        t[:] = _hours(times, "2000-01-01")
-        d = nc.createVariable("depth", "f8", ("depth",))
-        d.setncatts({"standard_name": "depth", "units": "m", "positive": "down", "axis": "Z"})
-        d[:] = [0.0]
-        y = nc.createVariable("lat", "f8", ("lat",))
-        y.setncatts({"units": "degrees_north", "axis": "Y"})
-        y[:] = LAT
-        x = nc.createVariable("lon", "f8", ("lon",))
-        x.setncatts({"units": "degrees_east", "axis": "X"})
-        x[:] = LON % 360.0
-        for name, data, std in (("water_u", u, "eastward_sea_water_velocity"),
-                                ("water_v", v, "northward_sea_water_velocity")):
-            var = nc.createVariable(name, "i2", ("time", "depth", "lat", "lon"),
-                                    fill_value=np.int16(-30000))
-            var.setncatts({"standard_name": std, "units": "m/s",
-                           "scale_factor": np.float32(0.001), "add_offset": np.float32(0.0)})
-            var[:] = np.ma.array(np.nan_to_num(data[:, None]), mask=np.isnan(data[:, None]))
-        r = nc.createVariable("time_run", "f8", ())
-        r.setncatts({"units": "hours since 2000-01-01 00:00:00",
-                     "standard_name": "forecast_reference_time"})
-        r.assignValue(_hours(run, "2000-01-01"))
-        nc.setncatts({"Conventions": "CF-1.6 NAVO_netcdf_v1.1"})
+    write_hycom(path, lon=LON % 360.0, lat=LAT, times=times, depth=(0.0,),
+                land=_land(LON, LAT), run_time=run, uv=(0.8 * u + 0.03, 0.8 * v - 0.02))
 
 
 def write_gebco(path):
@@ -153,7 +99,7 @@ def own_files(tmp_path_factory):
     (root / "hycom").mkdir()
     for day in range(DAYS):  # one file per day, as the Copernicus service delivers them
         times = T0 + (day * 24 + np.arange(24)) * HOUR
-        write_copernicus(root / "copernicus" / f"cmems_uv_{day:02d}.nc", times)
+        write_copernicus_day(root / "copernicus" / f"cmems_uv_{day:02d}.nc", times)
         write_hycom_run(root / "hycom" / f"hycom_glby_{day:02d}.nc", T0 + day * 24 * HOUR)
     write_gebco(root / "gebco.nc")
     return root

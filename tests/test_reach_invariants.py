@@ -163,6 +163,18 @@ def _solves(c):
     return ds, target, mask, sol, free
 
 
+def _assert_no_earlier_than_the_bound(c, free_cells):
+    """Solve case ``c`` with and without its obstacles: no finite TTR more than
+    `EARLY_CELLS` (among obstacles) or ``free_cells`` (open water) cells' crossing time
+    under the kinematic bound."""
+    ds, target, _, sol, free = _solves(c)
+    bound_h, cell_h = kinematic_bound_h(ds, target)
+    for name, t, tol in (("obstacles", sol.ttr_h.values, EARLY_CELLS),
+                         ("free", free.ttr_h.values, free_cells)):
+        early = np.where(np.isfinite(t), bound_h - t, -np.inf).max()
+        assert early <= tol * cell_h, (name, early / cell_h)
+
+
 @settings(max_examples=40, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.too_slow])
 @given(case)
@@ -191,12 +203,7 @@ def test_nobody_arrives_faster_than_thrust_plus_the_fastest_current(c):
     # Open water: a cell and a half, the first-order front is a cell wide (measured at
     # most 1.2 cells over 200 random cases at 2.8 km). Among obstacles: EARLY_CELLS
     # (43 cells before the fix).
-    ds, target, mask, sol, free = _solves(dict(c, turn=0.0))
-    bound_h, cell_h = kinematic_bound_h(ds, target)
-    for name, t, tol in (("obstacles", sol.ttr_h.values, EARLY_CELLS),
-                         ("free", free.ttr_h.values, 1.5)):
-        early = np.where(np.isfinite(t), bound_h - t, -np.inf).max()
-        assert early <= tol * cell_h, (name, early / cell_h)
+    _assert_no_earlier_than_the_bound(dict(c, turn=0.0), free_cells=1.5)
 
 
 # The first early arrival hypothesis found in a current that turns over the horizon:
@@ -210,12 +217,7 @@ TURNING_OUTFLOW = {"speed": 1.184047217230419, "heading": 5.154013705069619,
 
 def test_the_turning_outflow_edge_arrives_no_faster_than_the_bound():
     # 2.7 cells early before the terminal's slope was averaged (0 after).
-    ds, target, _, sol, free = _solves(TURNING_OUTFLOW)
-    bound_h, cell_h = kinematic_bound_h(ds, target)
-    for name, t, tol in (("obstacles", sol.ttr_h.values, EARLY_CELLS),
-                         ("free", free.ttr_h.values, 1.5)):
-        early = np.where(np.isfinite(t), bound_h - t, -np.inf).max()
-        assert early <= tol * cell_h, (name, early / cell_h)
+    _assert_no_earlier_than_the_bound(TURNING_OUTFLOW, free_cells=1.5)
 
 
 # Known open (issue 20): the second early arrival in a turning current (found by
@@ -236,12 +238,7 @@ TURNING_CORNER = {"speed": 0.5, "heading": 1.0, "wave": 0.75, "k_deg": 0.5,
 @pytest.mark.xfail(strict=True, reason="issue 20: early arrival at mid-horizon beside the "
                    "disc in a turning current (the extension reads the cell centre's current)")
 def test_the_turning_current_beside_the_corner_arrives_no_faster_than_the_bound():
-    ds, target, _, sol, free = _solves(TURNING_CORNER)
-    bound_h, cell_h = kinematic_bound_h(ds, target)
-    for name, t, tol in (("obstacles", sol.ttr_h.values, EARLY_CELLS),
-                         ("free", free.ttr_h.values, 1.5)):
-        early = np.where(np.isfinite(t), bound_h - t, -np.inf).max()
-        assert early <= tol * cell_h, (name, early / cell_h)
+    _assert_no_earlier_than_the_bound(TURNING_CORNER, free_cells=1.5)
 
 
 def _turning_cases(n, seed):
@@ -269,12 +266,7 @@ TURNING_EARLY_CELLS = 3.0
 
 @pytest.mark.parametrize("c", _turning_cases(40, seed=2026), ids=lambda c: f"{c['kind']}")
 def test_nobody_arrives_faster_than_the_bound_in_a_turning_current(c):
-    ds, target, mask, sol, free = _solves(c)
-    bound_h, cell_h = kinematic_bound_h(ds, target)
-    for name, t, tol in (("obstacles", sol.ttr_h.values, EARLY_CELLS),
-                         ("free", free.ttr_h.values, TURNING_EARLY_CELLS)):
-        early = np.where(np.isfinite(t), bound_h - t, -np.inf).max()
-        assert early <= tol * cell_h, (name, early / cell_h)
+    _assert_no_earlier_than_the_bound(c, free_cells=TURNING_EARLY_CELLS)
 
 
 @pytest.mark.parametrize("kind", ["shoals", "coast", "channel", "islands"])
