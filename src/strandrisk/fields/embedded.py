@@ -81,8 +81,7 @@ def extract_for(kind: str, region=None) -> str:
         return max(w, 0.0) * max(h, 0.0)
 
     for box, name in _BY_REGION[kind]:
-        if (r.lon_min >= box.lon_min - 1e-9 and r.lon_max <= box.lon_max + 1e-9
-                and r.lat_min >= box.lat_min - 1e-9 and r.lat_max <= box.lat_max + 1e-9):
+        if box.holds(r, 1e-9):
             return name
     return max(_BY_REGION[kind], key=lambda item: overlap(item[0]))[1]
 

@@ -33,6 +33,12 @@ class Region(NamedTuple):
             & (lat >= self.lat_min) & (lat <= self.lat_max)
         )
 
+    def holds(self, other, eps: float = 1e-6) -> bool:
+        """Whether the box ``other`` lies inside this one (degrees, to ``eps``)."""
+        lo0, lo1, la0, la1 = other
+        return (lo0 >= self.lon_min - eps and lo1 <= self.lon_max + eps
+                and la0 >= self.lat_min - eps and la1 <= self.lat_max + eps)
+
     def pad(self, deg: float) -> "Region":
         """Grow the box by ``deg`` on every side."""
         return Region(self.lon_min - deg, self.lon_max + deg,

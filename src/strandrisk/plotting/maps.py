@@ -47,8 +47,7 @@ def zooms_for(region) -> dict:
     """
     r = tuple(region)
     inside = {name: box for name, box in {**ZOOMS, **MED_ZOOMS}.items()
-              if box[0] >= r[0] - 1e-9 and box[1] <= r[1] + 1e-9
-              and box[2] >= r[2] - 1e-9 and box[3] <= r[3] + 1e-9}
+              if as_region(r).holds(box, 1e-9)}
     if inside:
         return inside
     lon0, lon1, lat0, lat1 = r

@@ -35,8 +35,7 @@ def resolve_data_path(path: str) -> Path:
 
 def inside(inner, outer, eps: float = 1e-6) -> bool:
     """Whether region ``inner`` lies inside ``outer`` (degrees, to ``eps``)."""
-    return (inner.lon_min >= outer.lon_min - eps and inner.lon_max <= outer.lon_max + eps
-            and inner.lat_min >= outer.lat_min - eps and inner.lat_max <= outer.lat_max + eps)
+    return as_region(outer).holds(inner, eps)
 
 
 def _ssh_extent(path: Path, name: str):
