@@ -5,7 +5,7 @@
 # One flat mapping; each key goes to every notebook that declares it.
 # the pipeline
 figures_subdir: med2005_smoke  # never over med2005
-notebooks: ["01", "02", "04", "05", "06"]   # notebooks run (00 and 03 are about the synthetic ocean and an analytic jet)
+notebooks: ["01", "02", "04", "05", "06", "08"]   # notebooks run (00 and 03 are about the synthetic ocean and an analytic jet)
 # the case study: region, period and data (shared by 01, 02, 04-06)
 region: [-5.75, 36.75, 30.25, 45.75]   # study region [lon_min, lon_max, lat_min, lat_max] deg, 2 cells inside the data
 ssh_paths: data/cmems_med_adt_2005.nc  # the embedded real ADT (relative to the repository root)
@@ -38,3 +38,11 @@ field_step_h: 24.0          # (files are read at their own daily step)
 traj_step_h: 12.0           # saved trajectory step [h]
 rate_bin_deg: 2.0           # bin of the stranding-rate map [deg]
 n_examples: 12              # stranded trajectories shown
+# 08_sensitivity: the forecast error over persistence and the feasibility of the starts
+sens_n_missions: 2         # missions per mission set
+sens_factors: ["forecast_error", "feasibility"]   # factors varied (no tides in the data)
+sens_scales: [0.0, 1.0]   # forecast error scales s over persistence (1: persistence)
+sens_controllers: ["MTR", "MTR-no-Obs"]   # controllers flown at every level
+sens_skill_n_forecasts: 1   # persistence forecasts pooled per scale for the skill
+sens_refine: 2              # grid refinement of the perfect-forecast check
+sens_n_explained: 1         # perfect-forecast strandings flown again and shown

@@ -1,5 +1,7 @@
 # Preset 'paper': full scale (10,000 floaters, 1146 missions); fans out over Dask.
 # One flat mapping; each key goes to every notebook that declares it.
+# the pipeline
+notebooks: ["00", "01", "02", "03", "04", "05", "06", "07"]   # the paper's figures; the sensitivity study (08) is the `sensitivity` preset
 # 02_obstacles
 resolution_deg: 0.0833333333333333  # obstacle grid [deg]
 threshold_m: -150.0         # obstacle = shallower than this [m]

@@ -60,3 +60,14 @@ hz_ship_radius_km: 15.0   # radius of the ship's exclusion zone [km]
 hz_bench_missions: 1   # hazard missions kept [-]
 hz_bench_max_draws: 6   # missions drawn at most to find them [-]
 hz_bench_controllers: ["MTR", "Hazard-MTR-w5"]   # controllers flown [-]
+# 08_sensitivity (tiny: seconds per level)
+sens_n_missions: 2          # missions per mission set
+sens_factors: ["forecast_error", "tides", "mission_length", "feasibility", "shore_distance"]   # factors varied
+sens_scales: [0.0, 1.0]     # forecast error scales s
+sens_controllers: ["MTR", "MTR-no-Obs"]   # controllers flown at every level
+sens_short_horizon_h: 30.0  # the other mission length [h] (Wiggert et al.: 150)
+sens_short_ttr_h: [6.0, 24.0]   # its time-to-reach window [h] (Wiggert et al.: 20-120)
+sens_shore_min_deg: 0.5     # the other shore distance [deg] (1 in the default)
+sens_skill_n_forecasts: 1   # forecasts pooled per scale for the skill
+sens_refine: 2              # grid refinement of the perfect-forecast check
+sens_n_explained: 1         # perfect-forecast strandings flown again

@@ -156,7 +156,30 @@ class PersistenceSource(DatasetSource):
         return out
 
 
-class PerfectForecast:
+class SourceWrapper:
+    """A current source seen through a change of its forecasts (or truth).
+
+    Everything the wrapper does not define is the wrapped ``source``'s own (issue
+    times, period, region, land mask), so a wrapper goes wherever a source goes:
+    missions, the benchmark, the skill tables, a Dask worker.
+    """
+
+    def __init__(self, source):
+        self.source = source
+
+    def __getattr__(self, name):  # everything else is the source's own
+        # (not "source" itself, nor dunders: unpickling on a Dask worker asks before
+        # __dict__ is filled, and the lookup would recurse)
+        if name == "source" or name.startswith("__"):
+            raise AttributeError(name)
+        return getattr(self.source, name)
+
+    def hindcast(self, start, end, region=None, **kwargs) -> xr.Dataset:
+        """The source's truth."""
+        return self.source.hindcast(start, end, region, **kwargs)
+
+
+class PerfectForecast(SourceWrapper):
     """Any current source with its truth as the forecast: the paper's "known currents".
 
     The paper's guarantee (Sec. III) is for a policy flown on the currents it planned on;
@@ -175,24 +198,13 @@ class PerfectForecast:
     """
 
     def __init__(self, source, horizon=None):
-        self.source = source
+        super().__init__(source)
         if horizon is None:
             horizon = getattr(source, "horizon", None)
         if horizon is None and hasattr(getattr(source, "settings", None), "horizon_h"):
             horizon = np.timedelta64(int(source.settings.horizon_h), "h")
         self.horizon = np.timedelta64(_FIVE_DAYS if horizon is None else horizon, "s")
         self.label = f"{getattr(source, 'label', type(source).__name__)}, perfect forecasts"
-
-    def __getattr__(self, name):  # everything else is the source's own
-        # (not "source" itself, nor dunders: unpickling on a Dask worker asks before
-        # __dict__ is filled, and the lookup would recurse)
-        if name == "source" or name.startswith("__"):
-            raise AttributeError(name)
-        return getattr(self.source, name)
-
-    def hindcast(self, start, end, region=None) -> xr.Dataset:
-        """The source's truth."""
-        return self.source.hindcast(start, end, region)
 
     def forecast(self, issued, region=None) -> xr.Dataset:
         """The truth from ``issued`` over the horizon (cut at the source's end)."""

@@ -153,13 +153,14 @@ def skill_by_lead(forecasts, truth, *, mask=None) -> xr.Dataset:
     total = None
     for fc in forecasts:
         mo = lead_moments(fc, truth, mask=mask)
-        total = mo if total is None else _add(total, mo)
+        total = mo if total is None else add_moments(total, mo)
     if total is None:
         raise ValueError("skill_by_lead: no forecast given")
     return skill_from_moments(total)
 
 
-def _add(a: xr.Dataset, b: xr.Dataset) -> xr.Dataset:
+def add_moments(a: xr.Dataset, b: xr.Dataset) -> xr.Dataset:
+    """The sum of two forecasts' `lead_moments` (pooling them)."""
     if a.sizes[LEAD] != b.sizes[LEAD] or not np.allclose(a[LEAD], b[LEAD]):
         raise ValueError("skill_by_lead: forecasts have different lead times")
     return a + b

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
+from ..fields.sources import SourceWrapper
 from .eddies import G_MPS2
 
 #: Angular frequencies (rad/s) of the principal lunar semidiurnal and lunisolar diurnal
@@ -66,3 +67,40 @@ def tidal_velocity(coef: np.ndarray, t_s):
     shape = coef.shape[2:]
     flat = coef.reshape(2, 4, -1)
     return tuple((b @ flat[c]).reshape(b.shape[0], *shape) for c in range(2))
+
+
+
+class WithoutTides(SourceWrapper):
+    """A synthetic ocean whose truth has no tides; its forecasts unchanged.
+
+    The synthetic forecasts carry no tides (HYCOM's have none), so the tides are part
+    of the forecast error: this wrapper is the sensitivity study's "tides off" truth
+    (issue 22), on the same eddies, mean flow and wind, hence the same missions.
+
+    Parameters
+    ----------
+    ocean
+        The synthetic ocean (`strandrisk.ocean.synthetic.SyntheticOcean`), or a
+        wrapper of it.
+
+    Raises
+    ------
+    TypeError
+        For a source without tides to switch off (real currents).
+    """
+
+    def __init__(self, ocean):
+        import inspect
+
+        base = ocean
+        while isinstance(base, SourceWrapper):
+            base = base.source
+        if "tides" not in inspect.signature(base.hindcast).parameters:
+            raise TypeError(f"{getattr(base, 'label', type(base).__name__)}: no tides to "
+                            "switch off (only the synthetic ocean's truth has tides)")
+        super().__init__(ocean)
+        self.label = f"{getattr(ocean, 'label', 'SYNTHETIC ocean')}, truth without tides"
+
+    def hindcast(self, start, end, region=None, **kwargs):
+        """The ocean's truth without its tides."""
+        return self.source.hindcast(start, end, region, **{**kwargs, "tides": False})

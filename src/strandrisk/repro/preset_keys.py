@@ -48,7 +48,8 @@ class Key:
         radius deg]), ``floats`` (a non-empty list of numbers), ``controllers`` (a
         non-empty list of controller names), ``controller`` (one name), ``file``,
         ``glob``, ``dir`` (paths relative to the repository root, "" = unset),
-        ``prefixes`` (notebook name prefixes), ``subdir`` (a relative folder name).
+        ``prefixes`` (notebook name prefixes), ``subdir`` (a relative folder name),
+        ``factors`` (a non-empty list of the sensitivity study's factors).
     lo, hi : float, optional
         The closed range of a number (of every element of a list).
     lo_open : bool
@@ -157,7 +158,21 @@ KEYS: dict[str, Key] = {
     "hz_bench_missions": _count(),
     "hz_bench_max_draws": _count(),
     "hz_bench_controllers": Key("controllers"),
+    # 08 the sensitivity study
+    "sens_n_missions": _count(),
+    "sens_factors": Key("factors"),
+    "sens_scales": Key("floats", lo=0.0, hi=100.0, unit=""),
+    "sens_controllers": Key("controllers"),
+    "sens_short_horizon_h": _pos("h"),
+    "sens_short_ttr_h": Key("floats", lo=0.0, unit="h"),
+    "sens_shore_min_deg": _pos("deg", hi=30.0),
+    "sens_skill_n_forecasts": _count(),
+    "sens_refine": Key("int", lo=1, hi=8),
+    "sens_n_explained": _count(lo=0),
 }
+
+#: The factors of the sensitivity study (`strandrisk.study.sensitivity.FACTORS`).
+FACTOR_NAMES = ("forecast_error", "tides", "mission_length", "feasibility", "shore_distance")
 
 #: Defaults of the keys the cross-key rules read (the paper's; notebooks 04-07).
 _DEFAULTS = {"ttr_min_h": 120.0, "ttr_max_h": 216.0, "horizon_h": 240.0,
@@ -279,6 +294,17 @@ def _check_controllers(x, k):
     return None
 
 
+def _check_factors(x, k):
+    if not isinstance(x, (list, tuple)) or len(x) == 0:
+        return f"must be a non-empty list of factors, got {_fmt(x)}"
+    for name in x:
+        if name not in FACTOR_NAMES:
+            return f"names no factor: {_fmt(name)}; valid: {', '.join(FACTOR_NAMES)}"
+    if len(set(x)) < len(x):
+        return f"names a factor twice: {list(x)}"
+    return None
+
+
 def _check_str(x, k):
     return None if isinstance(x, str) else f"must be a string, got {_fmt(x)}"
 
@@ -319,11 +345,14 @@ _CHECKS = {"int": _check_int, "float": _check_float, "bool": _check_bool, "str":
            "time": _check_time, "box": _check_box, "target": _check_target,
            "floats": _check_floats, "controllers": _check_controllers,
            "controller": _check_controller, "prefixes": _check_prefixes,
-           "subdir": _check_subdir}
+           "subdir": _check_subdir, "factors": _check_factors}
 
 
 def _cross_key(values: dict) -> tuple[str, str] | None:
     """The first broken rule between keys: ``(key, what is wrong)``, or None."""
+    sens = _sensitivity_rules(values)
+    if sens:
+        return sens
     get = {k: values.get(k, d) for k, d in _DEFAULTS.items()}
     for p in ("", "hz_"):
         lo, hi, hor = get[f"{p}ttr_min_h"], get[f"{p}ttr_max_h"], get[f"{p}horizon_h"]
@@ -337,6 +366,23 @@ def _cross_key(values: dict) -> tuple[str, str] | None:
             return key, (f"must be <= {p}horizon_h ({hor:g} h), got {hi:g} h"
                          if key.endswith("ttr_max_h")
                          else f"must be >= {p}ttr_max_h ({hi:g} h), got {hor:g} h")
+    return None
+
+
+def _sensitivity_rules(values: dict) -> tuple[str, str] | None:
+    """Notebook 08's rules: a [min, max] window inside its horizon; tides only where
+    the truth has them (the synthetic ocean).
+    """
+    window = values.get("sens_short_ttr_h")
+    if window is not None:
+        hor = values.get("sens_short_horizon_h", 150.0)
+        if len(window) != 2 or not window[0] < window[1] <= hor:
+            return "sens_short_ttr_h", (f"must be [min, max] with min < max <= "
+                                        f"sens_short_horizon_h ({hor:g} h), got {list(window)}")
+    real = next((k for k in ("ssh_paths", "hindcast_paths") if values.get(k)), None)
+    if real and "tides" in (values.get("sens_factors") or ()):
+        return "sens_factors", (f"names 'tides', but the truth is real currents ({real}: "
+                                f"{values[real]}); only the synthetic ocean's tides switch off")
     return None
 
 

@@ -10,7 +10,9 @@ target is reachable on the *true* currents (MTR without obstacles) in 5 to 9 day
 3. the backward reachable tube of the target on the hindcast without obstacles is
    solved over [t_f - T_max, t_f]; the start is a cell drawn uniformly from those
    outside obstacles, inside the mission box, whose time-to-reach at
-   t_0 = t_f - T_max lies in 5..9 days.
+   t_0 = t_f - T_max lies in 5..9 days. (``feasible_with_obstacles``: the tube with
+   the obstacles instead, so that every start has a safe route; the sensitivity
+   study's feasibility factor, issue 22.)
 
 Each mission is drawn from its own PRNG stream ``SeedSequence([seed, index])``, so a
 mission set is reproducible, extendable, and can be generated in parallel. The solving
@@ -55,6 +57,8 @@ class MissionSettings:
     box_half_deg: float = 3.0  # half side of the square solve/simulation box
     u_max_mps: float = 0.1
     max_tries: int = 50  # target draws per mission before giving up
+    #: starts from the tube solved with the obstacles (False: without, the paper's)
+    feasible_with_obstacles: bool = False
 
     def to_attrs(self) -> dict:
         """The settings as NetCDF-safe attributes."""
@@ -128,7 +132,9 @@ def draw_mission(index: int, settings: MissionSettings, source, obstacles: xr.Da
         t_0 = t_f - horizon
         truth = source.hindcast(t_0, t_f, box)
         target = (lon, lat, settings.target_radius_deg)
-        brt = solve_mtr(truth, target, u_max_mps=settings.u_max_mps, obstacles=None,
+        brt = solve_mtr(truth, target, u_max_mps=settings.u_max_mps,
+                        obstacles=_box_obstacles(obstacles, truth)
+                        if settings.feasible_with_obstacles else None,
                         t_start=t_0, t_end=t_f)
         ttr0 = brt["ttr_h"].sel(time=t_0, method="nearest")
         # The simulator's own rule (the obstacle cell containing the point), also when
@@ -155,6 +161,23 @@ def draw_mission(index: int, settings: MissionSettings, source, obstacles: xr.Da
         }
     raise RuntimeError(f"mission {index}: no admissible target/start in {settings.max_tries} "
                        "draws; widen the obstacle band or the time-to-reach window")
+
+
+def _box_obstacles(obstacles: xr.Dataset, currents: xr.Dataset) -> xr.Dataset:
+    """The obstacles over a solve's grid, a cell beyond it (what the solver regrids)."""
+    pad = 1.01 * float(abs(obstacles["lon"][1] - obstacles["lon"][0]))
+    lon, lat = currents["lon"].values, currents["lat"].values
+    return obstacles.sel(lon=slice(lon.min() - pad, lon.max() + pad),
+                         lat=slice(lat.min() - pad, lat.max() + pad))
+
+
+def draw_mission_or_none(index: int, settings: MissionSettings, source,
+                         obstacles: xr.Dataset) -> dict | None:
+    """`draw_mission`, or None where no admissible mission exists in its draws."""
+    try:
+        return draw_mission(index, settings, source, obstacles)
+    except RuntimeError:
+        return None
 
 
 def missions_dataset(rows: list[dict], settings: MissionSettings) -> xr.Dataset:
@@ -203,10 +226,14 @@ def clip_period(settings: MissionSettings, source) -> MissionSettings:
 
 
 def generate_missions(settings: MissionSettings, source, obstacles: xr.Dataset, *,
-                      client=None, progress: bool = True) -> xr.Dataset:
+                      client=None, progress: bool = True,
+                      skip_failures: bool = False) -> xr.Dataset:
     """Draw ``settings.n_missions`` missions, on a Dask ``client`` if given.
 
     The period is first cut to the source's coverage (`clip_period`).
+    ``skip_failures``: a mission index without an admissible mission in its draws is
+    left out (its id is missing) instead of stopping the generator; the attribute
+    ``n_failed`` says how many. A set left empty raises `ValueError`.
 
     Returns
     -------
@@ -222,11 +249,18 @@ def generate_missions(settings: MissionSettings, source, obstacles: xr.Dataset, 
         print(f"missions: period cut to the source's coverage: {clipped.period_start} .. "
               f"{clipped.period_end}")
     settings = clipped
-    tasks = map_unordered(draw_mission, range(settings.n_missions),
+    draw = draw_mission_or_none if skip_failures else draw_mission
+    tasks = map_unordered(draw, range(settings.n_missions),
                           (settings, source, obstacles), client=client)
     rows = [row for _, row in tqdm(tasks, total=settings.n_missions, desc="missions",
                                    disable=not progress)]
-    return missions_dataset(rows, settings)
+    found = [row for row in rows if row is not None]
+    if not found:
+        raise ValueError(f"missions: none of {settings.n_missions} mission draws found an "
+                         f"admissible target and start ({settings.max_tries} tries each)")
+    ds = missions_dataset(found, settings)
+    ds.attrs["n_failed"] = len(rows) - len(found)
+    return ds
 
 
 def save_missions(ds: xr.Dataset, path) -> tuple[Path, Path]:

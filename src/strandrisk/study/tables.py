@@ -54,3 +54,12 @@ def _markdown(df: pd.DataFrame) -> str:
     for idx, row in df.iterrows():
         lines.append("| " + " | ".join([str(idx)] + [str(v) for v in row]) + " |")
     return "\n".join(lines)
+
+
+def write_markdown(df: pd.DataFrame, path, *, caption: str = "") -> Path:
+    """Write a table (no index) as Markdown, with its caption above it."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    body = _markdown(df.set_index(df.columns[0]))
+    path.write_text((f"{caption}\n\n" if caption else "") + body + "\n")
+    return path
