@@ -53,6 +53,7 @@ def test_med2005_smoke_pipeline(med2005_smoke_run):
     assert "med2005_smoke/forecast_skill.csv" in records
     assert all(name.startswith("med2005_smoke/") for name in records)
     made = {r["notebook"] for r in records.values()}
-    assert made == {nb.name for nb in NOTEBOOKS if nb.name[:2] in ("01", "02", "04", "05", "06")}
+    run = ("01", "02", "04", "05", "06", "08")
+    assert made == {nb.name for nb in NOTEBOOKS if nb.name[:2] in run}
     caption = (out / "med2005_smoke" / "table1.md").read_text()
     assert "REAL" in caption and "no tides" in caption

@@ -60,14 +60,15 @@ hz_ship_radius_km: 15.0   # radius of the ship's exclusion zone [km]
 hz_bench_missions: 20   # hazard missions kept [-]
 hz_bench_max_draws: 100   # missions drawn at most to find them [-]
 hz_bench_controllers: ["Floating", "MTR-no-Obs", "Switch-MTR-no-Obs", "MTR", "Switch-MTR", "SmallDist-MTR", "Hazard-MTR-w0.5", "Hazard-MTR-w1", "Hazard-MTR-w2", "Hazard-MTR-w5"]   # controllers flown [-]
-# 08_sensitivity (one factor at a time; about 15 min here)
-sens_n_missions: 80         # missions per mission set (sensitivity preset: 300)
+# 08_sensitivity (one factor at a time; within 15 min here)
+sens_n_missions: 60         # missions per mission set: the paper-setting set is notebook 04's 60 (sensitivity preset: 300)
 sens_factors: ["forecast_error", "tides", "mission_length", "feasibility", "shore_distance"]   # factors varied
-sens_scales: [0.0, 0.5, 1.0, 1.5, 2.0]   # forecast error scales s (1: the synthetic forecasts)
+sens_scales: [0.0, 0.5, 1.0, 2.0]   # forecast error scales s (1: the synthetic forecasts; the sensitivity preset adds 1.5)
 sens_controllers: ["MTR", "Switch-MTR", "MTR-no-Obs", "Floating"]   # controllers flown at every level
 sens_short_horizon_h: 150.0  # the other mission length [h] (Wiggert et al., CDC 2022)
 sens_short_ttr_h: [20.0, 120.0]   # its time-to-reach window [h]
 sens_shore_min_deg: 1.0     # the other shore distance: targets at least this far from obstacles [deg]
 sens_skill_n_forecasts: 4   # forecasts pooled per scale for the skill (whole region)
+sens_skill_n_forecasts_71h: 60   # forecasts pooled per scale for the correlation at 71 h (that lead only)
 sens_refine: 2              # grid refinement of the perfect-forecast check
 sens_n_explained: 6         # perfect-forecast strandings flown again and shown

@@ -44,5 +44,6 @@ sens_factors: ["forecast_error", "feasibility"]   # factors varied (no tides in 
 sens_scales: [0.0, 1.0, 2.0, 4.0]   # forecast error scales s over persistence (1: persistence)
 sens_controllers: ["MTR", "Switch-MTR", "SmallDist-MTR", "MTR-no-Obs", "Floating"]   # controllers flown at every level
 sens_skill_n_forecasts: 20   # persistence forecasts pooled per scale for the skill
+sens_skill_n_forecasts_71h: 80   # forecasts pooled per scale for the correlation at 71 h (that lead only)
 sens_refine: 2              # grid refinement of the perfect-forecast check
 sens_n_explained: 6         # perfect-forecast strandings flown again and shown

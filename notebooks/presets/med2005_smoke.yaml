@@ -44,5 +44,6 @@ sens_factors: ["forecast_error", "feasibility"]   # factors varied (no tides in 
 sens_scales: [0.0, 1.0]   # forecast error scales s over persistence (1: persistence)
 sens_controllers: ["MTR", "MTR-no-Obs"]   # controllers flown at every level
 sens_skill_n_forecasts: 1   # persistence forecasts pooled per scale for the skill
+sens_skill_n_forecasts_71h: 2   # forecasts pooled per scale for the correlation at 71 h (that lead only)
 sens_refine: 2              # grid refinement of the perfect-forecast check
 sens_n_explained: 1         # perfect-forecast strandings flown again and shown

@@ -23,5 +23,6 @@ sens_short_horizon_h: 150.0  # the other mission length [h] (Wiggert et al., CDC
 sens_short_ttr_h: [20.0, 120.0]   # its time-to-reach window [h]
 sens_shore_min_deg: 1.0     # the other shore distance: targets at least this far from obstacles [deg]
 sens_skill_n_forecasts: 8   # forecasts pooled per scale for the skill (whole region)
+sens_skill_n_forecasts_71h: 120   # forecasts pooled per scale for the correlation at 71 h (that lead only)
 sens_refine: 2              # grid refinement of the perfect-forecast check
 sens_n_explained: 9         # perfect-forecast strandings flown again and shown

@@ -69,5 +69,6 @@ sens_short_horizon_h: 30.0  # the other mission length [h] (Wiggert et al.: 150)
 sens_short_ttr_h: [6.0, 24.0]   # its time-to-reach window [h] (Wiggert et al.: 20-120)
 sens_shore_min_deg: 0.5     # the other shore distance [deg] (1 in the default)
 sens_skill_n_forecasts: 1   # forecasts pooled per scale for the skill
+sens_skill_n_forecasts_71h: 2   # forecasts pooled per scale for the correlation at 71 h (that lead only)
 sens_refine: 2              # grid refinement of the perfect-forecast check
 sens_n_explained: 1         # perfect-forecast strandings flown again

@@ -121,6 +121,7 @@ def plot_perfect_strandings(cases: list[dict], obstacles, *, ncols: int = 3, tit
         ax = map_axes(box, ax=fig.add_subplot(nrows, ncols, k + 1, projection=pc),
                       land=False)
         im = plot_ttr(ax, sol, vmax_h=vmax, colorbar=False)
+        ax.set(xlabel="", ylabel="")  # the map's own degree labels say it
         plot_obstacles(ax, obstacles)
         for kind, colour, ls in (("native", "tab:red", "-"), ("refined", "tab:blue", "--")):
             r = c[kind].isel(particle=0)

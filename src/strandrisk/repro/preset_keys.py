@@ -167,6 +167,7 @@ KEYS: dict[str, Key] = {
     "sens_short_ttr_h": Key("floats", lo=0.0, unit="h"),
     "sens_shore_min_deg": _pos("deg", hi=30.0),
     "sens_skill_n_forecasts": _count(),
+    "sens_skill_n_forecasts_71h": _count(),
     "sens_refine": Key("int", lo=1, hi=8),
     "sens_n_explained": _count(lo=0),
 }

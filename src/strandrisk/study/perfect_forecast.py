@@ -97,7 +97,7 @@ def explain_stranding(mission: dict, controller: str, source, obstacles: xr.Data
     horizon_h = (tf - t0) / np.timedelta64(1, "h")
     start_ttr = _start_ttr_h(sol, mission)
     out = {"mission": int(mission[MISSION]), "controller": controller, "refine": refine,
-           "ttr": sol.isel(time=0), "start_ttr_h": start_ttr, **runs}
+           "ttr": sol.isel(time=[0]), "start_ttr_h": start_ttr, **runs}
     for kind in ("native", "refined"):
         r = runs[kind].isel(particle=0)
         out[f"{kind}_outcome"] = names[int(r["outcome"])]

@@ -25,6 +25,8 @@ loses no finished mission. Nothing here is tuned to the paper; these are measure
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -188,15 +190,27 @@ def level_source(source, level: Level):
     return source if level.scale == 1.0 else ScaledForecastError(source, level.scale)
 
 
+def study_folder(root, base: MissionSettings, settings: SensitivitySettings) -> Path:
+    """The folder of one study under ``root``: named by a hash of its settings, so that
+    a rerun resumes it and changed settings (more missions, other scales) start afresh
+    beside it instead of meeting another study's missions.
+    """
+    key = json.dumps([dataclasses.asdict(base), dataclasses.asdict(settings)], sort_keys=True,
+                     default=str)
+    return Path(root) / f"study_{hashlib.sha256(key.encode()).hexdigest()[:12]}"
+
+
 def draw_mission_sets(base: MissionSettings, settings: SensitivitySettings, source,
                       obstacles: xr.Dataset, root, *, client=None,
                       progress: bool = True) -> dict:
-    """Each mission set of the study, drawn once into ``root`` (reused when there).
+    """Each mission set of the study, drawn once into its `study_folder` under ``root``
+    (read back when there).
 
     A mission index without an admissible mission is left out (`generate_missions`'s
     ``skip_failures``); a set left empty is refused in one line naming its key.
     """
-    root = Path(root)
+    root = study_folder(root, base, settings)
+    root.mkdir(parents=True, exist_ok=True)
     out = {}
     for name, ms in mission_sets(base, settings).items():
         path = root / f"missions_{name}.nc"
@@ -226,7 +240,8 @@ def run_study(base: MissionSettings, settings: SensitivitySettings, source,
     source
         The current source of the preset (truth and forecasts at the paper's setting).
     root : path
-        Folder of the study: ``missions_<set>.nc`` and one store per level.
+        Where the study goes: its `study_folder` holds ``missions_<set>.nc`` and one
+        store per level.
 
     Returns
     -------
@@ -235,10 +250,9 @@ def run_study(base: MissionSettings, settings: SensitivitySettings, source,
         level, with ``factor``, ``level`` and ``scale``; the paper's setting's records
         appear once under each factor.
     """
-    root = Path(root)
-    root.mkdir(parents=True, exist_ok=True)
     sets = draw_mission_sets(base, settings, source, obstacles, root, client=client,
                              progress=progress)
+    root = study_folder(root, base, settings)
     bench = BenchmarkSettings(controllers=tuple(settings.controllers))
     flown, frames = {}, []
     for lv in levels(base, settings):
@@ -340,37 +354,72 @@ def effects(records: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=cols)
 
 
-def skill_by_scale(source, scales, issues, region=None, *, lead_h: float = 71.0,
-                   progress: bool = True) -> pd.DataFrame:
+def _at_lead(source, issued, lead_h: float, region):
+    """One forecast at one lead only: `forecast_at` where the source has it (the
+    synthetic ocean generates just that hour), else the nearest time of its forecast.
+    """
+    if hasattr(source, "forecast_at"):
+        return source.forecast_at(issued, [int(round(lead_h))], region)
+    fc = source.forecast(issued, region)
+    want = np.datetime64(issued, "ns") + np.timedelta64(int(round(lead_h * 3600)), "s")
+    k = int(np.abs(fc["time"].values - want).argmin())
+    return fc.isel(time=[k])
+
+
+def _pooled(pairs, scales) -> dict:
+    """Summed `lead_moments` of every scale's forecast over ``(forecast, truth)`` pairs."""
+    from ..ocean.forecast_error import add_moments, lead_moments
+
+    totals: dict = {float(s): None for s in scales}
+    for fc, tr in pairs:
+        for s in totals:
+            mo = lead_moments(scaled_error(fc, tr, s), tr)
+            totals[s] = mo if totals[s] is None else add_moments(totals[s], mo)
+    return totals
+
+
+def skill_by_scale(source, scales, issues, region=None, *, issues_lead=None,
+                   lead_h: float = 71.0, progress: bool = True) -> pd.DataFrame:
     """The forecast skill at every error scale, in the paper's units.
 
     Each forecast and its truth are generated once; every scale's forecast is made
     from them (`strandrisk.fields.forecast_variants.scaled_error`), exactly what
     `ScaledForecastError` hands the planner.
 
+    Parameters
+    ----------
+    issues
+        Issue times of the whole forecasts pooled for the RMSE over leads.
+    issues_lead
+        Issue times pooled for the correlation at ``lead_h`` (default ``issues``): the
+        correlation varies much more from forecast to forecast than the RMSE, so it is
+        pooled over many, at that lead only (cheap where the source has ``forecast_at``).
+
     Returns
     -------
     pandas.DataFrame
         ``scale``, ``rmse_mps`` (the RMSE of the vector difference, mean over leads),
-        ``vc_71h`` (Crosby's vector correlation at ``lead_h``, 0..2), ``n_forecasts``.
+        ``vc_71h`` (Crosby's vector correlation at ``lead_h``, 0..2), ``n_forecasts``,
+        ``n_forecasts_71h``.
     """
     from tqdm.auto import tqdm
 
-    from ..ocean.forecast_error import add_moments, lead_moments, skill_from_moments
+    from ..ocean.forecast_error import skill_from_moments
 
     issues = list(issues)
-    totals: dict = {float(s): None for s in scales}
-    for issued in tqdm(issues, desc="skill by scale", disable=not progress, leave=False):
-        fc = source.forecast(issued, region)
-        tr = truth_at(fc, source)
-        for s in totals:
-            mo = lead_moments(scaled_error(fc, tr, s), tr)
-            totals[s] = mo if totals[s] is None else add_moments(totals[s], mo)
+    lead_issues = issues if issues_lead is None else list(issues_lead)
+
+    def pairs(times, one):
+        for t in tqdm(times, desc="skill by scale", disable=not progress, leave=False):
+            fc = _at_lead(source, t, lead_h, region) if one else source.forecast(t, region)
+            yield fc, truth_at(fc, source)
+
+    whole = _pooled(pairs(issues, False), scales)
+    at_lead = _pooled(pairs(lead_issues, True), scales)
     rows = []
-    for s, mo in totals.items():
-        sk = skill_from_moments(mo)
-        rows.append({"scale": s, "rmse_mps": float(sk["rmse_mps"].mean()),
-                     "vc_71h": float(sk["vector_correlation"].sel(lead_h=lead_h,
-                                                                   method="nearest")),
-                     "n_forecasts": len(issues)})
+    for s in whole:
+        rmse = skill_from_moments(whole[s])["rmse_mps"]
+        vc = skill_from_moments(at_lead[s])["vector_correlation"]
+        rows.append({"scale": s, "rmse_mps": float(rmse.mean()), "vc_71h": float(vc[0]),
+                     "n_forecasts": len(issues), "n_forecasts_71h": len(lead_issues)})
     return pd.DataFrame(rows)
