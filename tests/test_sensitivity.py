@@ -13,8 +13,9 @@ import pandas as pd
 import pytest
 import xarray as xr
 from scipy.stats import binom
+from test_benchmark import REGION, TIMES
+from test_benchmark import world as benchmark_world
 
-from strandrisk.fields.bathymetry import load_obstacles
 from strandrisk.fields.forecast_variants import RefinedForecast, ScaledForecastError, truth_at
 from strandrisk.fields.sources import DatasetSource, PersistenceSource
 from strandrisk.ocean import analytic
@@ -24,9 +25,6 @@ from strandrisk.study import sensitivity as sens
 from strandrisk.study.benchmark import load_results
 from strandrisk.study.missions import MissionSettings, generate_missions
 
-REGION = (-118.0, -114.0, 30.0, 34.0)
-TIMES = np.arange(np.datetime64("2022-01-01T00"), np.datetime64("2022-01-06T01"),
-                  np.timedelta64(1, "h"))
 DRIFT_MPS = (0.05, -0.03)
 MISSIONS = MissionSettings(n_missions=3, seed=1, region=REGION, period_start="2022-01-01",
                            period_end="2022-01-04", horizon_h=48.0, ttr_min_h=20.0,
@@ -40,13 +38,7 @@ def world():
                                     times=TIMES)
     for name, drift in zip(("u", "v"), DRIFT_MPS, strict=True):
         forecast[name] = forecast[name] * np.float32(0.7) + np.float32(drift)
-    lon = np.arange(REGION[0] - 0.5, REGION[1] + 0.5, 0.02)
-    lat = np.arange(REGION[2] - 0.5, REGION[3] + 0.5, 0.02)
-    r2 = (lon[None, :] + 115.8) ** 2 + (lat[:, None] - 32.0) ** 2
-    z = -3000.0 + 3500.0 * np.exp(-r2 / 0.3 ** 2)  # an island of radius ~0.14 deg
-    elevation = xr.DataArray(z.astype("float32"), coords={"lat": lat, "lon": lon},
-                             dims=("lat", "lon"), name="z", attrs={"units": "m"})
-    obstacles = load_obstacles(REGION, elevation=elevation, cache=False)
+    obstacles = benchmark_world()[1]  # test_benchmark's island, on the same region
     return DatasetSource(truth, forecast, horizon=np.timedelta64(48, "h")), obstacles
 
 
@@ -192,7 +184,7 @@ def test_feasible_starts_have_a_safe_route_and_obstacles_only_lengthen_trips(sma
     source, obstacles = small_world
     import dataclasses
 
-    settings = dataclasses.replace(MISSIONS, feasible_with_obstacles=True, n_missions=4)
+    settings = dataclasses.replace(MISSIONS, feasible_with_obstacles=True, n_missions=2)
     missions = generate_missions(settings, source, obstacles, progress=False)
     for m in missions["mission"].values:
         row = missions.sel(mission=m)

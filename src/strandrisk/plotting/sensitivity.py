@@ -92,7 +92,8 @@ def plot_factor_effects(rates: pd.DataFrame, *, title=None):
         fig.suptitle(title, fontsize=9)
     fig.tight_layout()
     figure_legend(fig, handles, labels, ncol=len(labels), fontsize=8,
-                  title="first level of each factor: the paper's setting", title_fontsize=8)
+                  title="the paper's setting: forecast error scale 1, the first level of the "
+                        "other factors", title_fontsize=8)
     return fig
 
 
