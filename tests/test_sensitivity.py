@@ -417,3 +417,32 @@ def test_no_smoke_mission_of_any_level_arrives_faster_than_thrust_plus_the_faste
             assert hours >= d_m / vmax / 3600.0 - 10 / 60, (store.name, r.mission, r.controller)
             checked += 1
     assert checked > 0
+
+
+def test_a_perfect_forecast_stranding_is_told_apart_and_flown_again(small_world):
+    """The check of notebook 08: the safe-route solve for every stranding, the two
+    flights (native and 2x finer planning grid) for the first ones, MTR's first."""
+    from strandrisk.study import perfect_forecast as pf
+    from strandrisk.study.benchmark import mission_rows
+
+    source, obstacles = small_world
+    missions = generate_missions(MISSIONS, source, obstacles, progress=False)
+    rows = mission_rows(missions)
+    stranded = pd.DataFrame({"mission": [rows[1]["mission"], rows[0]["mission"]],
+                             "controller": ["Switch-MTR", "MTR"], "outcome": "stranded"})
+    cases = pf.explain_strandings(stranded, {"paper": missions}, source, obstacles,
+                                  limit=1, progress=False)
+    assert [c["controller"] for c in cases] == ["MTR", "Switch-MTR"]  # MTR's first
+    flown, checked = cases
+    # drawn from the tube without obstacles, beside no shoal: both have a safe route
+    for c in cases:
+        m = rows[0] if c["mission"] == rows[0]["mission"] else rows[1]
+        assert np.isfinite(c["start_ttr_h"])
+        assert c["start_ttr_h"] >= m["ttr_true_h"] - 1.0  # obstacles only lengthen trips
+    assert flown["native"] is not None and flown["refined"] is not None
+    assert flown["native_outcome"] in ("success", "timeout", "stranded")
+    assert flown["verdict"].split(":")[0] in ("numerics", "grazes obstacles")
+    assert checked["native"] is None and checked["verdict"].startswith("a safe route exists")
+    table = pf.strandings_table(cases)
+    assert list(table.controller) == ["MTR", "Switch-MTR"]
+    assert [c["mission"] for c in pf.shown_cases(cases)] == [flown["mission"]]

@@ -125,23 +125,28 @@ def plot_perfect_strandings(cases: list[dict], obstacles, *, ncols: int = 3, tit
         ax.set(xlabel="", ylabel="")  # the map's own degree labels say it
         plot_obstacles(ax, obstacles)
         for kind, colour, ls in (("native", "tab:red", "-"), ("refined", "tab:blue", "--")):
+            if c[kind] is None:  # not flown again: no safe route from the start
+                continue
             r = c[kind].isel(particle=0)
             ax.plot(r["traj_lon"], r["traj_lat"], color=colour, ls=ls, lw=1.2, transform=pc,
                     zorder=6, label=f"{kind} grid: {c[f'{kind}_outcome']}")
             ax.plot(r["end_lon"], r["end_lat"], marker="x", color=colour, ms=7,
                     transform=pc, zorder=7)
-        r0 = c["native"].isel(particle=0)
-        ax.plot(r0["traj_lon"][0], r0["traj_lat"][0], "ko", ms=4, transform=pc, zorder=7)
+        ax.plot(c["start_lon"], c["start_lat"], "ko", ms=4, transform=pc, zorder=7)
+        ttr = (f"start TTR {c['start_ttr_h']:.0f} h" if np.isfinite(c["start_ttr_h"])
+               else "the start has no TTR")
         set_wrapped_title(ax, f"mission {c['mission']}, {c['controller']}: {c['verdict']} "
-                              f"(start TTR {c['start_ttr_h']:.0f} h)", 8)
+                              f"({ttr})", 8)
     handles = [plt.Line2D([], [], color="tab:red"), plt.Line2D([], [], color="tab:blue",
                                                                ls="--")]
     labels = ["planned on the forecast's grid", f"planned on a {cases[0]['refine']}x finer grid"]
+    handles.append(plt.Line2D([], [], color="k", marker="o", ls="", ms=4))
+    labels.append("start (red cells: every heading ends on an obstacle)")
     if title:
         fig.suptitle(title, fontsize=9)
     fig.tight_layout()
     if im is not None:
         fig.colorbar(im, ax=fig.axes, shrink=0.6, label="time to reach on the truth, with "
                      "obstacles [h]")
-    figure_legend(fig, handles, labels, ncol=2, fontsize=8)
+    figure_legend(fig, handles, labels, ncol=3, fontsize=8)
     return fig

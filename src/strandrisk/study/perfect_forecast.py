@@ -44,16 +44,43 @@ def perfect_outcomes(records: pd.DataFrame) -> pd.DataFrame:
     return out.reset_index()
 
 
-def _start_ttr_h(sol: xr.Dataset, mission: dict) -> float:
-    ttr = sol["ttr_h"].isel(time=0)
-    return float(ttr.sel(lon=mission["start_lon"], lat=mission["start_lat"],
-                         method="nearest"))
+NO_ROUTE = "no safe route: the truth with obstacles gives the start no TTR"
+
+
+def safe_route(mission: dict, source, obstacles: xr.Dataset, *,
+               u_max_mps: float = 0.1) -> xr.Dataset:
+    """The full-horizon HJ-MTR solve on the truth with obstacles, at the start time.
+
+    Its ``ttr_h`` at the start says whether the start has a safe route at all (the
+    paper draws starts from the tube without obstacles).
+    """
+    from ..reach.reachability import solve_mtr
+    from .benchmark import _box
+
+    box = _box(mission)
+    t0, tf = np.datetime64(mission["t_start"], "s"), np.datetime64(mission["t_final"], "s")
+    pad = 1.01 * float(abs(obstacles["lon"][1] - obstacles["lon"][0]))
+    obs = obstacles.sel(lon=slice(box.lon_min - pad, box.lon_max + pad),
+                        lat=slice(box.lat_min - pad, box.lat_max + pad))
+    target = (mission["target_lon"], mission["target_lat"], mission["target_radius_deg"])
+    sol = solve_mtr(source.hindcast(t0, tf, box), target, u_max_mps=u_max_mps,
+                    obstacles=obs, t_start=t0, t_end=tf, policy=False)
+    return sol.isel(time=[0])
+
+
+def _start_ttr_h(ttr: xr.Dataset, mission: dict) -> float:
+    """The start's time to reach (NaN: none within the horizon)."""
+    t = float(ttr["ttr_h"].isel(time=0).sel(lon=mission["start_lon"], lat=mission["start_lat"],
+                                            method="nearest"))
+    horizon_h = (np.datetime64(mission["t_final"], "s")
+                 - np.datetime64(mission["t_start"], "s")) / np.timedelta64(1, "h")
+    return t if np.isfinite(t) and t <= horizon_h else float("nan")
 
 
 def explain_stranding(mission: dict, controller: str, source, obstacles: xr.Dataset, *,
-                      refine: int = 2, u_max_mps: float = 0.1,
-                      save_every: int = 6) -> dict:
-    """Fly one perfect-forecast stranding again, natively and on a finer grid.
+                      refine: int = 2, u_max_mps: float = 0.1, save_every: int = 6,
+                      fly: bool = True) -> dict:
+    """Tell why one perfect-forecast stranding happened; fly it again if ``fly``.
 
     Parameters
     ----------
@@ -65,45 +92,39 @@ def explain_stranding(mission: dict, controller: str, source, obstacles: xr.Data
         The preset's current source (the perfect forecast is made from its truth).
     refine : int
         How many times finer the planning grid of the check is.
+    fly : bool
+        Fly the run again on the native and on the finer planning grid (False: only
+        the safe-route check, a single solve).
 
     Returns
     -------
     dict
-        ``mission``, ``controller``, ``native`` and ``refined`` (`simulate` results with
-        trajectories), ``native_outcome``, ``refined_outcome``, ``ttr`` (the
-        full-horizon time-to-reach on the truth with obstacles, at the start time),
-        ``start_ttr_h``, ``min_distance_km`` of both runs and ``verdict``.
+        ``mission``, ``controller``, ``ttr`` (`safe_route`), ``start_ttr_h`` (NaN:
+        no safe route), ``verdict``; with ``fly`` also ``native`` and ``refined``
+        (`simulate` results with trajectories), their ``*_outcome`` and
+        ``*_min_distance_km``.
     """
     from ..fields.schema import OUTCOME_FLAGS
-    from ..reach.reachability import solve_mtr
-    from .benchmark import _box
 
-    names = {v: k for k, v in OUTCOME_FLAGS.items()}
-    perfect = ScaledForecastError(source, 0.0)
-    settings = BenchmarkSettings(controllers=(controller,), u_max_mps=u_max_mps)
-    runs = {}
-    for kind, src in (("native", perfect), ("refined", RefinedForecast(perfect, refine))):
-        res = fly_mission(mission, settings, src, obstacles, save_every=save_every)
-        runs[kind] = res[controller][0]
-    box = _box(mission)
-    t0, tf = np.datetime64(mission["t_start"], "s"), np.datetime64(mission["t_final"], "s")
-    truth = source.hindcast(t0, tf, box)
-    pad = 1.01 * float(abs(obstacles["lon"][1] - obstacles["lon"][0]))
-    obs = obstacles.sel(lon=slice(box.lon_min - pad, box.lon_max + pad),
-                        lat=slice(box.lat_min - pad, box.lat_max + pad))
-    target = (mission["target_lon"], mission["target_lat"], mission["target_radius_deg"])
-    sol = solve_mtr(truth, target, u_max_mps=u_max_mps, obstacles=obs, t_start=t0,
-                    t_end=tf, policy=False)
-    horizon_h = (tf - t0) / np.timedelta64(1, "h")
-    start_ttr = _start_ttr_h(sol, mission)
+    ttr = safe_route(mission, source, obstacles, u_max_mps=u_max_mps)
     out = {"mission": int(mission[MISSION]), "controller": controller, "refine": refine,
-           "ttr": sol.isel(time=[0]), "start_ttr_h": start_ttr, **runs}
+           "start_lon": float(mission["start_lon"]), "start_lat": float(mission["start_lat"]),
+           "ttr": ttr, "start_ttr_h": _start_ttr_h(ttr, mission)}
     for kind in ("native", "refined"):
-        r = runs[kind].isel(particle=0)
-        out[f"{kind}_outcome"] = names[int(r["outcome"])]
-        out[f"{kind}_min_distance_km"] = float(r["min_distance_km"])
-    if not np.isfinite(start_ttr) or start_ttr > horizon_h:
-        out["verdict"] = "no safe route: the truth with obstacles gives the start no TTR"
+        out |= {kind: None, f"{kind}_outcome": "", f"{kind}_min_distance_km": float("nan")}
+    if fly:
+        names = {v: k for k, v in OUTCOME_FLAGS.items()}
+        perfect = ScaledForecastError(source, 0.0)
+        settings = BenchmarkSettings(controllers=(controller,), u_max_mps=u_max_mps)
+        for kind, src in (("native", perfect), ("refined", RefinedForecast(perfect, refine))):
+            res = fly_mission(mission, settings, src, obstacles, save_every=save_every)
+            r = res[controller][0]
+            out |= {kind: r, f"{kind}_outcome": names[int(r.isel(particle=0)["outcome"])],
+                    f"{kind}_min_distance_km": float(r.isel(particle=0)["min_distance_km"])}
+    if not np.isfinite(out["start_ttr_h"]):
+        out["verdict"] = NO_ROUTE
+    elif not fly:
+        out["verdict"] = "a safe route exists (not flown again)"
     elif out["refined_outcome"] != "stranded":
         out["verdict"] = (f"numerics: planned on a {refine}x finer grid it ends "
                           f"{out['refined_outcome']}")
@@ -115,22 +136,41 @@ def explain_stranding(mission: dict, controller: str, source, obstacles: xr.Data
 def explain_strandings(stranded: pd.DataFrame, missions: dict, source,
                        obstacles: xr.Dataset, *, refine: int = 2, limit: int | None = None,
                        progress: bool = True) -> list[dict]:
-    """`explain_stranding` for each row of `perfect_strandings` (the first ``limit``).
+    """`explain_stranding` for every row of `perfect_strandings`: each gets the
+    safe-route check; the first ``limit`` with a safe route are flown again too, in the
+    order of `OBSTACLE_AWARE` (MTR's first), then by mission.
 
     ``missions``: mission set name -> Dataset; the s = 0 level flies the ``paper`` set.
     """
     from tqdm.auto import tqdm
 
     rows = {int(m[MISSION]): m for m in mission_rows(missions["paper"])}
-    todo = stranded if limit is None else stranded.head(limit)
-    return [explain_stranding(rows[int(r[MISSION])], r["controller"], source, obstacles,
-                              refine=refine)
-            for _, r in tqdm(list(todo.iterrows()), desc="perfect-forecast strandings",
-                             disable=not progress)]
+    rank = {c: i for i, c in enumerate(OBSTACLE_AWARE)}
+    todo = stranded.assign(_rank=stranded["controller"].map(rank)).sort_values(
+        ["_rank", MISSION], kind="stable")
+    cases, flown = [], 0
+    for _, r in tqdm(list(todo.iterrows()), desc="perfect-forecast strandings",
+                     disable=not progress):
+        m = rows[int(r[MISSION])]
+        case = explain_stranding(m, r["controller"], source, obstacles, refine=refine,
+                                 fly=False)
+        if np.isfinite(case["start_ttr_h"]) and (limit is None or flown < limit):
+            case = explain_stranding(m, r["controller"], source, obstacles, refine=refine)
+            flown += 1
+        cases.append(case)
+    return cases
 
 
 def strandings_table(cases: list[dict]) -> pd.DataFrame:
-    """One row per explained stranding (no trajectories)."""
+    """One row per stranding (no trajectories)."""
     keys = ("mission", "controller", "start_ttr_h", "native_outcome", "native_min_distance_km",
             "refine", "refined_outcome", "refined_min_distance_km", "verdict")
     return pd.DataFrame([{k: c[k] for k in keys} for c in cases], columns=list(keys))
+
+
+def shown_cases(cases: list[dict], n_no_route: int = 3) -> list[dict]:
+    """What the figure shows: the strandings flown again, then ``n_no_route`` of those
+    without a safe route.
+    """
+    return ([c for c in cases if c["native"] is not None]
+            + [c for c in cases if c["verdict"] == NO_ROUTE][:n_no_route])
