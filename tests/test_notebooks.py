@@ -25,7 +25,7 @@ def test_notebook_is_clean(nb):
 
 
 def test_presets_match_notebooks():
-    for name in ("smoke", "default", "paper", "med2005", "med2005_smoke"):
+    for name in ("smoke", "default", "paper", "med2005", "med2005_smoke", "sensitivity"):
         pipeline.plan_runs(presets.load_preset(name), NOTEBOOKS)
 
 
