@@ -339,6 +339,17 @@ def _grid_index(axis: np.ndarray, x: np.ndarray):
     return np.clip(i, 0, axis.size - 1), inside
 
 
+def obstacles_around(obstacles: xr.Dataset, box) -> xr.Dataset:
+    """The obstacles over ``box`` (lon_min, lon_max, lat_min, lat_max) and one of their
+    cells beyond it: what a solve or a simulation on the box's currents (which reach up
+    to a cell past the box) reads.
+    """
+    lon_min, lon_max, lat_min, lat_max = (float(x) for x in box)
+    pad = 1.01 * float(abs(obstacles["lon"][1] - obstacles["lon"][0]))
+    return obstacles.sel(lon=slice(lon_min - pad, lon_max + pad),
+                         lat=slice(lat_min - pad, lat_max + pad))
+
+
 def obstacle_at(obstacles: xr.Dataset, lon, lat) -> np.ndarray:
     """Boolean: the grid cell containing each point is an obstacle (False outside the grid)."""
     if isinstance(obstacles, xr.Dataset):

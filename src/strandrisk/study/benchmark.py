@@ -126,13 +126,12 @@ def fly_mission(mission: dict, settings: BenchmarkSettings, source, obstacles: x
         controller name -> (`simulate` result Dataset of the one vessel, planning
         seconds, simulation seconds, number of HJ solves it triggered).
     """
+    from ..fields.bathymetry import obstacles_around
     from ..sim.simulation import simulate
 
     box = _box(mission)
-    # One cell of padding: the current grids reach up to a cell beyond the box.
-    pad = 1.01 * float(abs(obstacles["lon"][1] - obstacles["lon"][0]))
-    obs = obstacles.sel(lon=slice(box.lon_min - pad, box.lon_max + pad),
-                        lat=slice(box.lat_min - pad, box.lat_max + pad))
+    obs = obstacles_around(obstacles, box)
+    pad = 1.01 * float(abs(obstacles["lon"][1] - obstacles["lon"][0]))  # one obstacle cell
     t0 = np.datetime64(mission["t_start"], "s")
     t_end = np.datetime64(mission["t_final"], "s")
     target = (mission["target_lon"], mission["target_lat"], mission["target_radius_deg"])

@@ -111,7 +111,7 @@ def draw_mission(index: int, settings: MissionSettings, source, obstacles: xr.Da
     RuntimeError
         When no admissible mission was found within ``settings.max_tries`` draws.
     """
-    from ..fields.bathymetry import obstacle_at
+    from ..fields.bathymetry import obstacle_at, obstacles_around
     from ..reach.reachability import solve_mtr
 
     rng = np.random.default_rng(np.random.SeedSequence([settings.seed, index]))
@@ -133,7 +133,8 @@ def draw_mission(index: int, settings: MissionSettings, source, obstacles: xr.Da
         truth = source.hindcast(t_0, t_f, box)
         target = (lon, lat, settings.target_radius_deg)
         brt = solve_mtr(truth, target, u_max_mps=settings.u_max_mps,
-                        obstacles=_box_obstacles(obstacles, truth)
+                        obstacles=obstacles_around(obstacles, (  # the solve's grid
+                            truth.lon.min(), truth.lon.max(), truth.lat.min(), truth.lat.max()))
                         if settings.feasible_with_obstacles else None,
                         t_start=t_0, t_end=t_f)
         ttr0 = brt["ttr_h"].sel(time=t_0, method="nearest")
@@ -161,14 +162,6 @@ def draw_mission(index: int, settings: MissionSettings, source, obstacles: xr.Da
         }
     raise RuntimeError(f"mission {index}: no admissible target/start in {settings.max_tries} "
                        "draws; widen the obstacle band or the time-to-reach window")
-
-
-def _box_obstacles(obstacles: xr.Dataset, currents: xr.Dataset) -> xr.Dataset:
-    """The obstacles over a solve's grid, a cell beyond it (what the solver regrids)."""
-    pad = 1.01 * float(abs(obstacles["lon"][1] - obstacles["lon"][0]))
-    lon, lat = currents["lon"].values, currents["lat"].values
-    return obstacles.sel(lon=slice(lon.min() - pad, lon.max() + pad),
-                         lat=slice(lat.min() - pad, lat.max() + pad))
 
 
 def draw_mission_or_none(index: int, settings: MissionSettings, source,

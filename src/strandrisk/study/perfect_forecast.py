@@ -54,14 +54,13 @@ def safe_route(mission: dict, source, obstacles: xr.Dataset, *,
     Its ``ttr_h`` at the start says whether the start has a safe route at all (the
     paper draws starts from the tube without obstacles).
     """
+    from ..fields.bathymetry import obstacles_around
     from ..reach.reachability import solve_mtr
     from .benchmark import _box
 
     box = _box(mission)
     t0, tf = np.datetime64(mission["t_start"], "s"), np.datetime64(mission["t_final"], "s")
-    pad = 1.01 * float(abs(obstacles["lon"][1] - obstacles["lon"][0]))
-    obs = obstacles.sel(lon=slice(box.lon_min - pad, box.lon_max + pad),
-                        lat=slice(box.lat_min - pad, box.lat_max + pad))
+    obs = obstacles_around(obstacles, box)
     target = (mission["target_lon"], mission["target_lat"], mission["target_radius_deg"])
     sol = solve_mtr(source.hindcast(t0, tf, box), target, u_max_mps=u_max_mps,
                     obstacles=obs, t_start=t0, t_end=tf, policy=False)
@@ -79,7 +78,7 @@ def _start_ttr_h(ttr: xr.Dataset, mission: dict) -> float:
 
 def explain_stranding(mission: dict, controller: str, source, obstacles: xr.Dataset, *,
                       refine: int = 2, u_max_mps: float = 0.1, save_every: int = 6,
-                      fly: bool = True) -> dict:
+                      fly: bool = True, ttr: xr.Dataset | None = None) -> dict:
     """Tell why one perfect-forecast stranding happened; fly it again if ``fly``.
 
     Parameters
@@ -95,6 +94,8 @@ def explain_stranding(mission: dict, controller: str, source, obstacles: xr.Data
     fly : bool
         Fly the run again on the native and on the finer planning grid (False: only
         the safe-route check, a single solve).
+    ttr : xr.Dataset, optional
+        The mission's `safe_route`, if already solved (it depends on the mission only).
 
     Returns
     -------
@@ -106,7 +107,8 @@ def explain_stranding(mission: dict, controller: str, source, obstacles: xr.Data
     """
     from ..fields.schema import OUTCOME_FLAGS
 
-    ttr = safe_route(mission, source, obstacles, u_max_mps=u_max_mps)
+    if ttr is None:
+        ttr = safe_route(mission, source, obstacles, u_max_mps=u_max_mps)
     out = {"mission": int(mission[MISSION]), "controller": controller, "refine": refine,
            "start_lon": float(mission["start_lon"]), "start_lat": float(mission["start_lat"]),
            "ttr": ttr, "start_ttr_h": _start_ttr_h(ttr, mission)}
@@ -148,16 +150,17 @@ def explain_strandings(stranded: pd.DataFrame, missions: dict, source,
     rank = {c: i for i, c in enumerate(OBSTACLE_AWARE)}
     todo = stranded.assign(_rank=stranded["controller"].map(rank)).sort_values(
         ["_rank", MISSION], kind="stable")
-    cases, flown = [], 0
+    cases, flown, routes = [], 0, {}
     for _, r in tqdm(list(todo.iterrows()), desc="perfect-forecast strandings",
                      disable=not progress):
         m = rows[int(r[MISSION])]
-        case = explain_stranding(m, r["controller"], source, obstacles, refine=refine,
-                                 fly=False)
-        if np.isfinite(case["start_ttr_h"]) and (limit is None or flown < limit):
-            case = explain_stranding(m, r["controller"], source, obstacles, refine=refine)
-            flown += 1
-        cases.append(case)
+        if m[MISSION] not in routes:  # one safe-route solve per mission, not per run
+            routes[m[MISSION]] = safe_route(m, source, obstacles)
+        ttr = routes[m[MISSION]]
+        fly = (np.isfinite(_start_ttr_h(ttr, m)) and (limit is None or flown < limit))
+        cases.append(explain_stranding(m, r["controller"], source, obstacles, refine=refine,
+                                       fly=fly, ttr=ttr))
+        flown += fly
     return cases
 
 
