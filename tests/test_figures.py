@@ -166,3 +166,23 @@ def test_legend_beside_refuses_an_unknown_side():
     with pytest.raises(ValueError, match="side must be one of"):
         legends.legend_beside(ax, side="inside")
     plt.close(fig)
+
+
+def test_a_long_data_label_in_a_suptitle_is_wrapped_inside_the_figure():
+    # a user's own file names (a deep temporary folder under pytest-xdist) ran the
+    # forecast-skill title of notebook 04 out of the saved figure; the control is caught
+    from strandrisk.plotting.maps import set_wrapped_suptitle
+
+    label = ("Forecast skill, 1 forecasts: REAL hindcast " + "/tmp/a-user/deep/folder" * 8
+             + "/copernicus_*.nc; forecasts hycom_fmrc/*.nc (persistence)")
+    for wrap, expect in ((False, 1), (True, 0)):
+        fig, axs = plt.subplots(1, 2, figsize=(10, 3.4))
+        axs[0].plot([0, 1], [0, 1])
+        if wrap:
+            set_wrapped_suptitle(fig, label, fontsize=9)
+        else:
+            fig.suptitle(label, fontsize=9)
+        fig.tight_layout()
+        found = [o for o in legends.text_overlaps(fig, tight=False) if "outside the saved" in o]
+        plt.close(fig)
+        assert len(found) == expect, (wrap, found)

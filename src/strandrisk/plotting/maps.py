@@ -152,18 +152,30 @@ def map_axes(region, ax=None, *, figsize=(10.0, 5.0), land=True, coastline=True,
     return ax
 
 
+def _wrapped(text: str, width_in: float, fontsize: float) -> str:
+    """``text`` broken into lines no wider than ``width_in`` inches at ``fontsize``."""
+    import textwrap
+
+    chars = max(int(width_in * 72.0 / (0.55 * fontsize)), 20)  # ~0.55 em per character
+    return "\n".join(textwrap.fill(part, chars) for part in str(text).split("\n"))
+
+
 def set_wrapped_title(ax, title: str, fontsize: float = 10.0):
     """``ax.set_title`` with the text broken into lines no wider than the axes.
 
     A long caption (the data label names the currents and forecasts) ran past the map
     under the colour bar beside it, and out of the saved figure.
     """
-    import textwrap
-
     width_in = ax.get_position().width * ax.figure.get_figwidth()
-    chars = max(int(width_in * 72.0 / (0.55 * fontsize)), 20)  # ~0.55 em per character
-    lines = [textwrap.fill(part, chars) for part in str(title).split("\n")]
-    return ax.set_title("\n".join(lines), fontsize=fontsize)
+    return ax.set_title(_wrapped(title, width_in, fontsize), fontsize=fontsize)
+
+
+def set_wrapped_suptitle(fig, title: str, fontsize: float = 10.0):
+    """``fig.suptitle`` broken into lines no wider than the figure (a user's own file
+    names in the data label ran out of the saved figure).
+    """
+    return fig.suptitle(_wrapped(title, 0.95 * fig.get_figwidth(), fontsize),
+                        fontsize=fontsize)
 
 
 def data_region(lon, lat, *, pad_deg: float = 0.5, within=None):
