@@ -21,7 +21,7 @@ reproduce: setup
 	$(BIN)/strandrisk reproduce --preset $(PRESET)
 
 test: setup
-	$(BIN)/python -m pytest -m "not slow" -q
+	$(BIN)/python -m pytest -m "not slow" -q -n auto --dist loadgroup
 
 test-slow: setup
 	$(BIN)/python -m pytest -m slow -q

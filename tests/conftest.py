@@ -62,3 +62,26 @@ def smoke_run(tmp_path_factory):
 def med2005_smoke_run(tmp_path_factory):
     """The med2005 preset at smoke size through its notebooks, once per test run."""
     return _smoke_run(tmp_path_factory, "med2005_smoke")
+
+
+#: session fixtures that run notebooks: the tests that use one go to one xdist worker
+#: (``--dist loadgroup``), so that each runs once per test run, not once per worker
+_NOTEBOOK_RUNS = ("smoke_run", "med2005_smoke_run")
+
+
+def _notebook_run(item):
+    """The notebook-run fixture an item uses: by name, or as a parameter (the render
+    and product tests take it with ``request.getfixturevalue``, by fixture or preset)."""
+    params = getattr(getattr(item, "callspec", None), "params", {}).values()
+    for name in _NOTEBOOK_RUNS:
+        if (name in getattr(item, "fixturenames", ())
+                or any(v in (name, name.removesuffix("_run")) for v in params
+                       if isinstance(v, str))):
+            return name
+    return None
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if name := _notebook_run(item):
+            item.add_marker(pytest.mark.xdist_group(name))

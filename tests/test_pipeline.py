@@ -229,3 +229,40 @@ def test_cli_benchmark_records_hazard_exposure(tmp_path):
     assert (df["patch_h"] > 0).all()  # they sail inside the patch's half maximum
     with pytest.raises(ValueError, match="paper's region only"):
         from_preset("med2005").hazard_layers()
+
+
+def _cache_in_child(env, code):
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items()
+           if not k.startswith(("JAX_COMPILATION", "JAX_PERSISTENT", "STRANDRISK_JAX"))} | env
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                         text=True, check=True)
+    return out.stdout.split()
+
+
+PROBE = """
+import os, jax, strandrisk
+print(os.environ.get("JAX_COMPILATION_CACHE_DIR"), jax.config.jax_compilation_cache_dir,
+      jax.config.jax_persistent_cache_min_compile_time_secs)
+jax.jit(lambda x: x * 2.0 + 1.0)(jax.numpy.ones(3)).block_until_ready()
+"""
+
+
+def test_every_process_shares_one_compilation_cache_unless_told_otherwise(tmp_path):
+    # issue 23: the notebook kernels and Dask workers of a run inherit the cache through
+    # the environment (so 07's solver kernels are not compiled again by 08); JAX
+    # imported first is configured too, a user's own folder wins, and 0 turns it off
+    folder = tmp_path / "jax"
+    env = {"STRANDRISK_CACHE": str(tmp_path)}
+    assert _cache_in_child(env, PROBE) == [str(folder), str(folder), "0.0"]
+    assert any(folder.iterdir()), "the compiled program is written"
+    assert _cache_in_child(env, PROBE.replace("import os, jax, strandrisk",
+                                              "import os, strandrisk, jax")) == [
+        str(folder), str(folder), "0.0"]
+    own = tmp_path / "mine"
+    assert _cache_in_child({**env, "JAX_COMPILATION_CACHE_DIR": str(own)}, PROBE)[:2] == [
+        str(own), str(own)]
+    assert _cache_in_child({**env, "STRANDRISK_JAX_CACHE": "0"}, PROBE)[:2] == ["None", "None"]

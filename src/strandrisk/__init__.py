@@ -6,3 +6,7 @@ closed-loop controller benchmark.
 """
 
 __version__ = "0.1.0"
+
+from .fields import paths as _paths  # noqa: E402
+
+_paths.use_compilation_cache()  # shared by the kernels and workers this starts (issue 23)
