@@ -43,3 +43,15 @@ def test_wilson_interval_covers_rate_and_shrinks_with_n():
 
 def test_stars():
     assert [significance_stars(p) for p in (1e-4, 5e-3, 0.02, 0.2)] == ["***", "**", "*", ""]
+
+
+def test_wilson_bounds_hold_the_rate_exactly_at_none_and_at_all():
+    # the formula's rounding put the lower bound 8.7e-17 above a rate of 0 (0 of 300),
+    # and notebook 08's error bars (rate - bound) came out negative
+    n = np.full(301, 300)
+    k = np.arange(301)
+    lo, hi = wilson_interval(k, n)
+    assert lo[0] == 0.0 and hi[-1] == 1.0
+    assert wilson_interval(0, 100)[0] == 0.0 and wilson_interval(300, 300)[1] == 1.0
+    assert (lo <= k / n).all() and (k / n <= hi).all()
+    assert (lo[1:] > 0).all() and (hi[:-1] < 1).all()

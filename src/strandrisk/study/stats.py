@@ -54,9 +54,14 @@ def wilson_interval(k, n, confidence: float = 0.95):
     """
     from statsmodels.stats.proportion import proportion_confint
 
-    low, high = proportion_confint(np.asarray(k), np.asarray(n), alpha=1.0 - confidence,
-                                   method="wilson")
-    return np.asarray(low, dtype=float), np.asarray(high, dtype=float)
+    k, n = np.asarray(k), np.asarray(n)
+    low, high = proportion_confint(k, n, alpha=1.0 - confidence, method="wilson")
+    # The bounds are exactly 0 at k = 0 and 1 at k = n; the formula's rounding gave
+    # 8.7e-17 above a rate of 0 (the sensitivity preset's Switch-MTR, no stranding),
+    # a negative error bar that matplotlib refuses.
+    low = np.where(k == 0, 0.0, np.asarray(low, dtype=float))
+    high = np.where(k == n, 1.0, np.asarray(high, dtype=float))
+    return low, high
 
 
 def significance_stars(p: float) -> str:
