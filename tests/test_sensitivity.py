@@ -317,6 +317,21 @@ def test_skill_by_scale_equals_the_skill_of_each_scaled_source(small_world):
     assert two.vc_71h < one.vc_71h < zero.vc_71h
 
 
+def test_skill_by_scale_on_a_cluster_is_the_serial_skill_bit_for_bit(small_world):
+    # notebook 08 pools its forecasts on the Dask cluster: the sums run in the issues'
+    # order whatever order the tasks finish in
+    from dask.distributed import Client
+
+    source, _ = small_world
+    issues = source.issue_times[:3]
+    args = (source, (0.0, 0.5, 2.0), issues, BOX)
+    serial = sens.skill_by_scale(*args, progress=False)
+    with Client(processes=False, n_workers=1, threads_per_worker=3,
+                dashboard_address=None) as client:
+        pooled = sens.skill_by_scale(*args, client=client, progress=False)
+    pd.testing.assert_frame_equal(serial, pooled, check_exact=True)
+
+
 def test_the_study_flies_every_level_pairs_its_missions_and_resumes(small_world, tmp_path):
     source, obstacles = small_world
     settings = sens.SensitivitySettings(factors=("forecast_error", "feasibility"),

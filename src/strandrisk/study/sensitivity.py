@@ -366,20 +366,33 @@ def _at_lead(source, issued, lead_h: float, region):
     return fc.isel(time=[k])
 
 
-def _pooled(pairs, scales) -> dict:
-    """Summed `lead_moments` of every scale's forecast over ``(forecast, truth)`` pairs."""
-    from ..ocean.forecast_error import add_moments, lead_moments
+def _issue_moments(item, source, one: bool, lead_h: float, region, scales) -> dict:
+    """``{scale: lead_moments}`` of the forecast issued at ``item[1]`` (one lead with
+    ``one``), every scale's made from the one forecast and its truth.
+    """
+    from ..ocean.forecast_error import lead_moments
+
+    issued = item[1]
+    fc = _at_lead(source, issued, lead_h, region) if one else source.forecast(issued, region)
+    tr = truth_at(fc, source)
+    return {float(s): lead_moments(scaled_error(fc, tr, s), tr) for s in scales}
+
+
+def _pooled(per_issue, scales) -> dict:
+    """Every scale's `lead_moments` summed over the issues, in the issues' order (the
+    same sums, bit for bit, whether the issues ran here or on a cluster).
+    """
+    from ..ocean.forecast_error import add_moments
 
     totals: dict = {float(s): None for s in scales}
-    for fc, tr in pairs:
+    for moments in per_issue:
         for s in totals:
-            mo = lead_moments(scaled_error(fc, tr, s), tr)
-            totals[s] = mo if totals[s] is None else add_moments(totals[s], mo)
+            totals[s] = moments[s] if totals[s] is None else add_moments(totals[s], moments[s])
     return totals
 
 
 def skill_by_scale(source, scales, issues, region=None, *, issues_lead=None,
-                   lead_h: float = 71.0, progress: bool = True) -> pd.DataFrame:
+                   lead_h: float = 71.0, client=None, progress: bool = True) -> pd.DataFrame:
     """The forecast skill at every error scale, in the paper's units.
 
     Each forecast and its truth are generated once; every scale's forecast is made
@@ -394,6 +407,9 @@ def skill_by_scale(source, scales, issues, region=None, *, issues_lead=None,
         Issue times pooled for the correlation at ``lead_h`` (default ``issues``): the
         correlation varies much more from forecast to forecast than the RMSE, so it is
         pooled over many, at that lead only (cheap where the source has ``forecast_at``).
+    client : dask.distributed.Client, optional
+        One task per forecast on the cluster (in one process the whole-region
+        forecasts took 74 s of the default preset's notebook 08).
 
     Returns
     -------
@@ -405,17 +421,21 @@ def skill_by_scale(source, scales, issues, region=None, *, issues_lead=None,
     from tqdm.auto import tqdm
 
     from ..ocean.forecast_error import skill_from_moments
+    from .cluster import map_unordered
 
     issues = list(issues)
     lead_issues = issues if issues_lead is None else list(issues_lead)
+    scales = tuple(float(s) for s in scales)
 
-    def pairs(times, one):
-        for t in tqdm(times, desc="skill by scale", disable=not progress, leave=False):
-            fc = _at_lead(source, t, lead_h, region) if one else source.forecast(t, region)
-            yield fc, truth_at(fc, source)
+    def per_issue(times, one):
+        done = dict(tqdm(map_unordered(_issue_moments, list(enumerate(times)),
+                                       (source, one, lead_h, region, scales), client=client),
+                         total=len(times), desc="skill by scale", disable=not progress,
+                         leave=False))
+        return [done[(i, t)] for i, t in enumerate(times)]
 
-    whole = _pooled(pairs(issues, False), scales)
-    at_lead = _pooled(pairs(lead_issues, True), scales)
+    whole = _pooled(per_issue(issues, False), scales)
+    at_lead = _pooled(per_issue(lead_issues, True), scales)
     rows = []
     for s in whole:
         rmse = skill_from_moments(whole[s])["rmse_mps"]
