@@ -319,7 +319,8 @@ def test_skill_by_scale_equals_the_skill_of_each_scaled_source(small_world):
 
 def test_skill_by_scale_on_a_cluster_is_the_serial_skill_bit_for_bit(small_world):
     # notebook 08 pools its forecasts on the Dask cluster: the sums run in the issues'
-    # order whatever order the tasks finish in
+    # order whatever order the tasks finish in (bit for bit in one process; Dask's
+    # worker processes run one BLAS thread, which moves the 15th digit)
     from dask.distributed import Client
 
     source, _ = small_world

@@ -78,7 +78,10 @@ def map_unordered(fn, items, shared: tuple = (), *, client=None):
         return
     from dask.distributed import as_completed
 
-    scattered = tuple(client.scatter(s, broadcast=True) for s in shared)
+    # hash=False: two calls scattering equal data (the same source, the same flag) must
+    # not share one key, or the first call's release cancels the second's tasks
+    # ("lost dependencies", seen with notebook 08's two skill pools)
+    scattered = tuple(client.scatter(s, broadcast=True, hash=False) for s in shared)
     futures = {client.submit(fn, item, *scattered, pure=False): item for item in items}
     for fut in as_completed(futures):
         yield futures[fut], fut.result()

@@ -380,7 +380,8 @@ def _issue_moments(item, source, one: bool, lead_h: float, region, scales) -> di
 
 def _pooled(per_issue, scales) -> dict:
     """Every scale's `lead_moments` summed over the issues, in the issues' order (the
-    same sums, bit for bit, whether the issues ran here or on a cluster).
+    same sums whatever order a cluster's tasks finish in; bit for bit in one process,
+    to ~1e-15 across processes, whose BLAS threads differ).
     """
     from ..ocean.forecast_error import add_moments
 
