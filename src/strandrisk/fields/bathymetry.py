@@ -39,6 +39,8 @@ from .grid import (
     PAPER_RESOLUTION_DEG,
     as_region,
     axis_step,
+    crop,
+    one_cell_deg,
     region_axes,
     wrap_lon,
 )
@@ -344,10 +346,7 @@ def obstacles_around(obstacles: xr.Dataset, box) -> xr.Dataset:
     cells beyond it: what a solve or a simulation on the box's currents (which reach up
     to a cell past the box) reads.
     """
-    lon_min, lon_max, lat_min, lat_max = (float(x) for x in box)
-    pad = 1.01 * float(abs(obstacles["lon"][1] - obstacles["lon"][0]))
-    return obstacles.sel(lon=slice(lon_min - pad, lon_max + pad),
-                         lat=slice(lat_min - pad, lat_max + pad))
+    return crop(obstacles, box, one_cell_deg(obstacles))
 
 
 def obstacle_at(obstacles: xr.Dataset, lon, lat) -> np.ndarray:

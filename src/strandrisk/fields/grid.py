@@ -80,6 +80,22 @@ def as_region(region) -> Region:
     return r
 
 
+def one_cell_deg(ds) -> float:
+    """Just over one cell of ``ds``'s regular lon axis (degrees): a crop widened by it
+    keeps the cell beyond a box's edge that interpolation on the box reads.
+    """
+    return 1.01 * float(abs(ds["lon"][1] - ds["lon"][0]))
+
+
+def crop(ds, box, pad_deg: float = 0.0):
+    """``ds`` (any xarray object on ascending ``lon``, ``lat``) over ``box``
+    (lon_min, lon_max, lat_min, lat_max), widened by ``pad_deg`` on every side.
+    """
+    lon_min, lon_max, lat_min, lat_max = (float(x) for x in box)
+    return ds.sel(lon=slice(lon_min - pad_deg, lon_max + pad_deg),
+                  lat=slice(lat_min - pad_deg, lat_max + pad_deg))
+
+
 def regular_axis(start: float, stop: float, step: float) -> np.ndarray:
     """Cell-centre coordinates covering ``[start, stop]`` with spacing ``step``.
 

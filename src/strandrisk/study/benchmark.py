@@ -96,11 +96,6 @@ def _box(m: dict) -> Region:
     return Region(m["box_lon_min"], m["box_lon_max"], m["box_lat_min"], m["box_lat_max"])
 
 
-def _crop(ds, box, pad):
-    return ds.sel(lon=slice(box.lon_min - pad, box.lon_max + pad),
-                  lat=slice(box.lat_min - pad, box.lat_max + pad))
-
-
 def fly_mission(mission: dict, settings: BenchmarkSettings, source, obstacles: xr.Dataset,
                 *, save_every: int | None = None, hazard: xr.Dataset | None = None) -> dict:
     """Fly every controller of ``settings`` on one mission.
@@ -127,17 +122,17 @@ def fly_mission(mission: dict, settings: BenchmarkSettings, source, obstacles: x
         seconds, simulation seconds, number of HJ solves it triggered).
     """
     from ..fields.bathymetry import obstacles_around
+    from ..fields.grid import crop, one_cell_deg
     from ..sim.simulation import simulate
 
     box = _box(mission)
     obs = obstacles_around(obstacles, box)
-    pad = 1.01 * float(abs(obstacles["lon"][1] - obstacles["lon"][0]))  # one obstacle cell
     t0 = np.datetime64(mission["t_start"], "s")
     t_end = np.datetime64(mission["t_final"], "s")
     target = (mission["target_lon"], mission["target_lat"], mission["target_radius_deg"])
     truth = source.hindcast(t0, t_end, box)
-    hz = None if hazard is None else _crop(
-        hazard, box, pad + 1.01 * float(abs(hazard["lon"][1] - hazard["lon"][0])))
+    hz = None if hazard is None else crop(  # the obstacles' cell beyond the box, and its own
+        hazard, box, one_cell_deg(obstacles) + one_cell_deg(hazard))
     cache = SolveCache(source, box, target, obs, u_max_mps=settings.u_max_mps,
                        forecast_hours=settings.forecast_hours, hazard=hz,
                        hazard_weight=settings.hazard_weight)
