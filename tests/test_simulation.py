@@ -319,6 +319,26 @@ def test_constant_heading_in_zero_current_moves_at_u_max_and_is_capped():
     np.testing.assert_allclose(r.path_length_km.values, 8.64, rtol=1e-6)
 
 
+def test_vessel_counts_share_a_compiled_window_and_the_padding_changes_nothing():
+    # Controlled vessels are padded to a power of two (inactive copies), so 5 and 7
+    # vessels run one compiled window (1.7 s of XLA each before); the first five of
+    # seven end bit for bit where the five alone end (a double gyre, thrust at 30 deg).
+    from strandrisk.sim.simulation import _run_window
+
+    ds = an.double_gyre(epsilon=0.25, resolution_deg=0.1, times=daily(2))
+    rng = np.random.default_rng(3)
+    lon0, lat0 = rng.uniform(-1.5, 1.5, 7), rng.uniform(-0.8, 0.8, 7)
+    runs = {}
+    for n in (5, 7):
+        before = _run_window._cache_size()
+        runs[n] = simulate(ds, lon0[:n], lat0[:n], T0, duration=DAY,
+                           controller=ConstantHeading(0.1, 0.08, 30.0), progress=False)
+        compiled = _run_window._cache_size() - before
+        assert compiled <= (1 if n == 5 else 0), (n, compiled)
+    for var in runs[5].data_vars:
+        np.testing.assert_array_equal(runs[7][var].values[:5], runs[5][var].values, var)
+
+
 class DailyTurn:
     """Heads east, then north, then west...: a quarter turn at every daily replan."""
 

@@ -564,14 +564,15 @@ class _Kernel:
             # (interleaved A/B, min of 15: gyre kernel 0.86x; TTR within 1.5e-5 h of
             # the per-stage masks, the same reachable set).
             masks = _wall_masks(self.obstacle | (J > self.j_wall), self.k, 1)
-        for st in range(self.rk_order):
+        def stage(st, J):
             (vx, vy), lc = self._stage_time(tau, st)
             dj = self.rate(_padded(J, self.k), vx, vy, masks, self.target,
                            self.obstacle if walled else None, self.inv_dx, lc)
             # The convex combination of two constrained fields is constrained: no
             # second post (a ``minimum`` after it splits XLA's fusion, 2-10x slower).
-            J = self.a_rk[st] * base + self.b_rk[st] * self.post(J + self.dtau * dj)
-        return J
+            return self.a_rk[st] * base + self.b_rk[st] * self.post(J + self.dtau * dj)
+
+        return self._stages(stage, J)
 
     def _window_slicers(self, r0, c0):
         """Slicers of the window at (r0, c0): the field, its padded copy, inv_dx."""
@@ -612,7 +613,7 @@ class _Kernel:
         base, base_w = J, cut(J)
         obs_w, tgt_w = cut(self.obstacle), cut(self.target)
         masks = _wall_masks(cut(self.obstacle | (J > self.j_wall)), k, 1)
-        for st in range(self.rk_order):
+        def stage(st, J):
             (vx, vy), lc = self._stage_time(tau, st)
             P = _padded(J, k)
             dj = self.rate(P, vx, vy, None, self.target, None, self.inv_dx, lc)
@@ -621,8 +622,21 @@ class _Kernel:
             J_w = a_rk[st] * base_w + b_rk[st] * jnp.where(
                 obs_w, j_cap, jnp.minimum(cut(J) + self.dtau * dj_w, j_cap))
             J = a_rk[st] * base + b_rk[st] * self.post(J + self.dtau * dj)
-            J = self._paste(J, J_w, r0, c0, fits)
-        return J
+            return self._paste(J, J_w, r0, c0, fits)
+
+        return self._stages(stage, J)
+
+    def _stages(self, stage, J):
+        """The RK stages as one ``fori_loop``: one traced stage, not ``rk_order`` copies.
+
+        XLA compiles each stage's WENO slopes once (issue 23): the kernel's first call
+        at 81 x 81 took 4.5 s -> 2.6 s (value only) and 5.0 -> 3.6 s (with the policy),
+        bench_hj's gyre and mission box alike; TTR and J bit for bit the unrolled
+        stages', warm solves within the noise (interleaved A/B: 0.96-1.04x).
+        """
+        if self.rk_order == 1:
+            return stage(0, J)
+        return jax.lax.fori_loop(0, self.rk_order, stage, J)
 
     def step(self, J, tau, walled):
         """One TVD-RK step from tau (windowed where the unsafe cells fit, see above).

@@ -402,15 +402,17 @@ def _obstacle_arrays(obstacles):
     return vals, GridAxes.from_axes(ob[LON].values, ob[LAT].values), has_dist
 
 
-def _bucket(n_sel: int, n_all: int) -> int:
-    """Return the padded batch size: a power of two from 256, at most all particles.
+def _bucket(n_sel: int, n_all: int | None = None, least: int = 256) -> int:
+    """Return the padded batch size: a power of two from ``least``, at most ``n_all``.
 
-    So windows with different numbers of running particles reuse few compilations.
+    So windows with different numbers of running particles, and runs with different
+    numbers of vessels (``n_all`` None, ``least`` 1), reuse few compilations: each
+    new batch size is a new XLA program of the window, 1.7 s to compile.
     """
-    b = 256
+    b = least
     while b < n_sel:
         b *= 2
-    return min(b, n_all)
+    return b if n_all is None else min(b, n_all)
 
 
 def _starts(lon0, lat0, t0):
@@ -864,7 +866,7 @@ class _Run:
         """One batch (free floaters or every vessel) through one window, in JAX."""
         with jax.enable_x64(self.precision == "float64"):  # the flag is per thread
             fdt, s0, s1, n = self.fdt, self.s0, self.s1, self.n
-            nb = _bucket(part.size, n) if self.floating else n
+            nb = _bucket(part.size, n) if self.floating else _bucket(part.size, least=1)
             idx = (np.concatenate([part, np.full(nb - part.size, part[0])])
                    if nb > part.size else part)
             pad_mask = np.arange(nb) >= part.size

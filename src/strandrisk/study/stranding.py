@@ -15,12 +15,12 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 import xarray as xr
-from statsmodels.stats.proportion import proportion_confint
 
 from ..fields import grid as _grid
 from ..fields.bathymetry import sample_free_points
 from ..fields.schema import OUTCOME_FLAGS
 from ..sim.simulation import simulate
+from .stats import wilson_interval
 
 #: The paper's shares of 10,000 floaters (Sec. on stranding risk).
 PAPER_SHARES = {
@@ -208,8 +208,7 @@ def summarize(result: xr.Dataset, durations_days=(10, 90), *, alpha: float = 0.0
         lab = outcome_after(one, d)
         for o in _OUTCOMES:
             k = int((lab == o).sum())
-            lo, hi = proportion_confint(k, n, alpha=alpha, method="wilson")
-            lo, hi = min(lo, k / n), max(hi, k / n)  # statsmodels' rounding: 2e-19 > 0
+            lo, hi = (float(x) for x in wilson_interval(k, n, 1.0 - alpha))
             rows.append({"duration_days": d, "outcome": o, "count": k, "n": n,
                          "share": k / n, "ci_low": lo, "ci_high": hi,
                          "paper_share": PAPER_SHARES.get(d, {}).get(o, np.nan)})
