@@ -220,23 +220,19 @@ def test_the_turning_outflow_edge_arrives_no_faster_than_the_bound():
     _assert_no_earlier_than_the_bound(TURNING_OUTFLOW, free_cells=1.5)
 
 
-# Known open (issue 20): the second early arrival in a turning current (found by
-# hypothesis): the free solve (no obstacles) reaches 18 cells beside the disc at once at
-# hours 18-31 of 48, 5.1 cells' crossing time under the kinematic bound, the disc 2-3
-# cells from the box's corner. Cause: the frozen extension's ``sigma`` reads the current
-# at the frozen cell's centre, up to 4 cells inside the disc, where the wave runs the
-# other way than on the edge. Reading the edge's current instead fixes it (0.4 cells;
-# 200 turning currents: worst 5.54 -> 2.66) but was not kept: beside coasts the edge's
-# bilinear stencil reads land, and on med2005 MTR then stranded in 16 of 300 missions
-# instead of 10 (on the 118 missions both drew: 10 against 6), two of them on a perfect
-# forecast from starts the old plan reached. Strict: a fix turns it red.
+# The second early arrival hypothesis found in a turning current: the free solve (no
+# obstacles) reached 18 cells beside the disc at once at hours 18-31 of 48, 5.1 cells'
+# crossing time under the kinematic bound, the disc 2-3 cells from the box's corner.
+# The frozen extension's ``sigma`` read the current at the frozen cell's centre, up to
+# 4 cells inside the disc, where the wave runs the other way than on the edge. It now
+# reads the edge's current over water only (`target_edge.edge_stencil`): 0.4 cells.
+# (Read bilinearly with land's zeros among the corners, an earlier try had MTR strand
+# more often beside coasts on med2005.)
 TURNING_CORNER = {"speed": 0.5, "heading": 1.0, "wave": 0.75, "k_deg": 0.5,
                   "phase": 0.0078125, "turn": 0.5, "kind": "shoals", "tx": 7, "ty": 6,
                   "seed": 0}
 
 
-@pytest.mark.xfail(strict=True, reason="issue 20: early arrival at mid-horizon beside the "
-                   "disc in a turning current (the extension reads the cell centre's current)")
 def test_the_turning_current_beside_the_corner_arrives_no_faster_than_the_bound():
     _assert_no_earlier_than_the_bound(TURNING_CORNER, free_cells=1.5)
 
@@ -259,8 +255,9 @@ def _turning_cases(n, seed):
 
 
 #: Open water in a turning current. Measured over 200 of these cases (seed 0): at most
-#: 5.54 cells, p99 2.78, 3 cases above 2 cells (the corner family of the xfail above);
-#: among obstacles at most 2.10. These 40 (seed 2026): all within 3 cells.
+#: 2.66 cells, 1 case above 2 cells (5.54 and 3 before the extension read the edge's
+#: current, the corner family above); among obstacles at most 2.08. These 40 (seed
+#: 2026): all within 3 cells.
 TURNING_EARLY_CELLS = 3.0
 
 
@@ -394,3 +391,39 @@ def test_hazard_hours_never_exceed_the_trip_nor_the_trip_its_cost(c, band, w):
     # 4.5 cells under the bound at w = 5; docs/known-limits.md.)
     t_route = ttr if w == 0 else cost
     assert np.where(ok, bound_h - t_route, -np.inf).max() <= EARLY_CELLS * cell_h
+
+
+def test_the_frozen_cells_read_the_current_on_the_disc_edge_over_water_only():
+    # Brute force against scipy's bilinear interpolation at the edge point nearest each
+    # frozen cell, in a smooth field; beside a shoal the stencil drops its corners (a
+    # coast holds no current) and renormalises; the centre and every cell outside the
+    # disc read their own current.
+    from scipy.interpolate import RegularGridInterpolator
+
+    from strandrisk.reach.target_edge import edge_fields, edge_stencil
+
+    target = (float(LON[12]) + 0.011, float(LAT[14]) - 0.007, RADIUS)
+    frozen = disc(target)
+    X, Y = np.meshgrid(LON, LAT)
+    u = np.sin(3 * X) + Y ** 2
+    v = np.cos(2 * Y) * X
+    idx, w = edge_stencil(LON, LAT, target, frozen, np.zeros((N, N), bool))
+    eu, ev = (a[0] for a in edge_fields(u[None], v[None], frozen, idx, w))
+    d = np.hypot(X - target[0], Y - target[1])
+    inside = frozen & (d > 0)
+    pts = np.c_[(target[1] + RADIUS * (Y - target[1]) / d)[inside],
+                (target[0] + RADIUS * (X - target[0]) / d)[inside]]
+    for field, got in ((u, eu), (v, ev)):
+        ref = RegularGridInterpolator((LAT, LON), field)(pts)
+        np.testing.assert_allclose(got[inside], ref, rtol=1e-5, atol=1e-6)
+        np.testing.assert_array_equal(got[~inside], field[~inside].astype(np.float32))
+    # A shoal on a corner of one frozen cell's edge stencil: its weight goes to water.
+    j, i, corner = next((j, i, c) for j, i in np.argwhere(inside)
+                        if (c := idx[:, j, i][np.argmax(w[:, j, i])]) != j * N + i)
+    shoal = np.zeros((N, N), bool)
+    shoal.flat[corner] = True
+    idx2, w2 = edge_stencil(LON, LAT, target, frozen & ~shoal, shoal)
+    assert np.isclose(w2[:, j, i].sum(), 1.0)
+    assert not (shoal.flat[idx2[:, j, i]] & (w2[:, j, i] > 0)).any()
+    assert (w2[:, j, i] > 0).sum() >= 2  # the rest of the stencil, not the cell alone
+    assert (w2.sum(axis=0) > 0.999).all() and (w2 >= 0).all()

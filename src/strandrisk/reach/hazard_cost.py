@@ -139,7 +139,7 @@ def raise_caps(j_cap, j_high, budget_s):
 # ------------------------------------------------------------------ hours in hazard
 @jax.jit
 def _hazard_hours_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, free, gx, gy,
-                         h, h_t, ueff, cfl, tgt_geom, sigma_min):
+                         h, h_t, ueff, cfl, tgt_geom, u_edge, v_edge, sigma_min):
     """Hours in hazard and arrival (0..1) along the feedback, (ns, ny, nx) each.
 
     Backward from ``save_t[-1]``: ``H`` (s) with source ``h``, ``A`` (1 in the target,
@@ -186,8 +186,9 @@ def _hazard_hours_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, free, gx
             dH = upwind(H, ok, fx, 1, inv_dx) + upwind(H, ok, fy, 0, inv_dy)
             dA = upwind(A, ok, fx, 1, inv_dx) + upwind(A, ok, fy, 0, inv_dy)
             h_now = _field_at(h, h_t, t)
-            ext = frozen_value(tgt_geom[0], tgt_geom[1], tgt_geom[2], vx, vy, ueff,
-                                sigma_min, 0.0)
+            ext = frozen_value(tgt_geom[0], tgt_geom[1], tgt_geom[2],
+                               _field_at(u_edge, field_t, t), _field_at(v_edge, field_t, t),
+                               ueff, sigma_min, 0.0)
             H = jnp.where(target, h_now * ext, jnp.where(~ok, 0.0, H + dtau * (dH + h_now)))
             A = jnp.where(target, 1.0, jnp.where(ok, A + dtau * dA, 0.0))
             return H, A
@@ -207,7 +208,7 @@ def _hazard_hours_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, free, gx
 
 def hazard_variables(ttr_h, value_h, gxs, gys, *, weight, budget_s, u, v, field_s, save_s,
                      inv_dx, inv_dy, target, hazard_h_in, hazard_t, ueff, cfl, dims,
-                     tgt_geom, sigma_min):
+                     tgt_geom, u_edge, v_edge, sigma_min):
     """``ttr_h``, ``cost_h`` and ``hazard_h`` of a hazard solve (dict of Dataset variables).
 
     ``ttr_h``, ``value_h`` are the kernel's (hours); ``budget_s`` the raised terminal cost;
@@ -220,7 +221,7 @@ def hazard_variables(ttr_h, value_h, gxs, gys, *, weight, budget_s, u, v, field_
         u, v, np.asarray(field_s, f32), np.asarray(save_s, f32), np.asarray(inv_dx, f32),
         f32(inv_dy), target, jnp.asarray(free), gxs, gys, jnp.asarray(hazard_h_in),
         np.asarray(hazard_t, f32), f32(ueff), f32(0.9), np.asarray(tgt_geom, f32),
-        f32(sigma_min)))
+        u_edge, v_edge, f32(sigma_min)))
     left_h = ((save_s[-1] - save_s) / 3600.0)[:, None, None]
     # The transported hours are the feedback route's (first-order upwind transport,
     # slower than the value's front): in a lane they ran up to 2x the value's travel

@@ -440,14 +440,17 @@ _KERNEL_COMPILER_OPTIONS = {
 @functools.partial(jax.jit, static_argnames=("scheme", "rk_order", "policy"),
                    compiler_options=_KERNEL_COMPILER_OPTIONS)
 def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_cap, j_high,
-                j_wall, ueff, cfl, tgt_geom, sigma_min, target_slopes, hazard_rate=None,
+                j_wall, ueff, cfl, tgt_geom, u_edge, v_edge, sigma_min, target_slopes,
+                hazard_rate=None,
                 hazard_t=None, *, scheme, rk_order, policy=True):
     """Backward MTR from ``save_t[-1]``; returns TTR (h), J (h) and the policy slopes.
 
     ``tgt_geom`` (3, ny, nx): the frozen cells' signed distance to the disc edge (m,
     <= 0; all 0 for the old staircase target) and the edge's outward unit normal
     (east, north); the frozen value is ``phi / max(ueff - v . n, sigma_min) - tau``
-    (`target_edge.frozen_value`). ``target_slopes`` (traced bool): keep the policy
+    (`target_edge.frozen_value`), ``v`` interpolated in time from ``u_edge, v_edge``:
+    the currents with the frozen cells' read on the disc's edge
+    (`target_edge.edge_fields`). ``target_slopes`` (traced bool): keep the policy
     slopes in the frozen cells (signed-distance target) or zero them (staircase).
 
     ``policy`` (static) False: no slopes (None in their place), TTR and J only.
@@ -474,7 +477,8 @@ def _mtr_kernel(u, v, field_t, save_t, inv_dx, inv_dy, target, obstacle, g0, j_c
     kern = _Kernel(
         u=u, v=v, field_t=field_t, save_t=save_t, inv_dx=inv_dx, inv_dy=inv_dy,
         target=target, obstacle=obstacle, j_cap=j_cap, j_high=j_high, j_wall=j_wall,
-        ueff=ueff, tgt_geom=tgt_geom, sigma_min=sigma_min, target_slopes=target_slopes,
+        ueff=ueff, tgt_geom=tgt_geom, u_edge=u_edge, v_edge=v_edge, sigma_min=sigma_min,
+        target_slopes=target_slopes,
         cost_at=hazard_cost.running_cost_at(hazard_rate, hazard_t),  # None: no running cost
         scheme=scheme, rk_order=rk_order, policy=policy, t_end=t_end, interval=interval,
         n_sub=n_sub, dtau=interval / n_sub.astype(interval.dtype))
@@ -504,10 +508,12 @@ class _Kernel:
         """The hard constraint: the cap in obstacles, nothing above it elsewhere."""
         return jnp.where(self.obstacle, self.j_cap, jnp.minimum(J, self.j_cap))
 
-    def currents_at(self, t):
+    def currents_at(self, t, edge=False):
+        """The currents at ``t``; ``edge``: with the frozen cells' read on the disc's
+        edge (`target_edge.edge_fields`), what their extension's ``sigma`` takes."""
+        u, v = (self.u_edge, self.v_edge) if edge else (self.u, self.v)
         i, w = schemes.time_weights(self.field_t, t)
-        return ((1.0 - w) * self.u[i] + w * self.u[i + 1],
-                (1.0 - w) * self.v[i] + w * self.v[i + 1])
+        return (1.0 - w) * u[i] + w * u[i + 1], (1.0 - w) * v[i] + w * v[i + 1]
 
     def frozen(self, J, tau):
         """J with the frozen cells set to their value at ``tau`` (`target_edge.frozen_value`).
@@ -517,7 +523,7 @@ class _Kernel:
         inside is scaled alike (else every route pays ``w h`` x the sub-cell time twice).
         """
         t = self.t_end - tau
-        vx, vy = self.currents_at(t)
+        vx, vy = self.currents_at(t, edge=True)
         phi, n_x, n_y = self.tgt_geom[0], self.tgt_geom[1], self.tgt_geom[2]
         ext = target_edge.frozen_value(phi, n_x, n_y, vx, vy, self.ueff, self.sigma_min,
                                        0.0)  # s, <= 0
@@ -835,7 +841,8 @@ def solve_mtr(currents: xr.Dataset, target, *, u_max_mps: float = 0.1, obstacles
         np.asarray(p.field_s, f32), np.asarray(p.save_s, f32), np.asarray(p.inv_dx, f32),
         f32(p.inv_dy), p.target, p.obstacle, p.g0,
         f32(p.j_cap), f32(p.j_high), f32(p.j_wall), f32(ueff), f32(s.cfl),
-        p.tgt_geom, f32(s.target_sigma_min * ueff), np.bool_(p.signed),
+        p.tgt_geom, jnp.asarray(p.u_edge), jnp.asarray(p.v_edge),
+        f32(s.target_sigma_min * ueff), np.bool_(p.signed),
         *(() if w_hazard == 0 else (np.float32(w_hazard) * hz[0], hz[1])),
         scheme=s.scheme, rk_order=s.rk_order, policy=bool(policy) or hz is not None)
     variables = _solution_variables(p, ttr_h, value_h, gxs, gys, policy, hz, w_hazard, s)
@@ -902,6 +909,8 @@ class _Problem:
     obstacle: np.ndarray
     g0: np.ndarray
     tgt_geom: np.ndarray
+    u_edge: np.ndarray
+    v_edge: np.ndarray
     signed: bool
     j_cap: float
     j_high: float
@@ -984,6 +993,10 @@ def _setup(cur, lat, lon, target, obstacles, s, t0, t1, u_max_mps, disturbance_m
                                             s.target_sigma_min * ueff, h_m)
     else:  # the staircase: frozen at D* = 0 (phi = 0), no slopes inside
         tgt_geom = np.zeros((3, *target_mask.shape), np.float32)
+    frozen = target_mask & signed  # the staircase's frozen values take no current
+    u_edge, v_edge = target_edge.edge_fields(
+        u_arr, v_arr, frozen,
+        *target_edge.edge_stencil(lon, lat, (t_lon, t_lat, t_r), frozen, obstacle))
     budget_s = w_hazard * span_s  # hazard: J <= budget is the reachable set (hazard_cost)
     g0 = hazard_cost.raise_terminal(g0, target_mask, budget_s,
                                     (dist_deg - t_r) / (RAMP * min(dlon, dlat)))
@@ -999,7 +1012,8 @@ def _setup(cur, lat, lon, target, obstacles, s, t0, t1, u_max_mps, disturbance_m
     j_wall = min(j_high, g0_plain_max + 3600.0 + budget_s)
     return _Problem(u=u_arr, v=v_arr, field_s=field_s, save_s=save_s, inv_dx=inv_dx,
                     inv_dy=inv_dy, ueff=ueff, target=target_mask, obstacle=obstacle, g0=g0,
-                    tgt_geom=tgt_geom, signed=signed, j_cap=j_cap, j_high=j_high,
+                    tgt_geom=tgt_geom, u_edge=u_edge, v_edge=v_edge, signed=signed,
+                    j_cap=j_cap, j_high=j_high,
                     j_wall=j_wall, budget_s=budget_s)
 
 
@@ -1021,6 +1035,7 @@ def _solution_variables(p: _Problem, ttr_h, value_h, gxs, gys, policy, hz, w_haz
             field_s=p.field_s, save_s=p.save_s, inv_dx=p.inv_dx, inv_dy=p.inv_dy,
             target=p.target, hazard_h_in=hz[0], hazard_t=hz[1],
             ueff=ueff, cfl=s.cfl, dims=dims, tgt_geom=p.tgt_geom,
+            u_edge=p.u_edge, v_edge=p.v_edge,
             sigma_min=s.target_sigma_min * ueff))
     if policy:
         variables["dvalue_dx"] = (dims, np.asarray(gxs), {

@@ -3,7 +3,8 @@
 The frozen cells of the target disc hold the exact value's linear extension through
 the disc's edge, ``J = phi / sigma - tau`` with ``sigma = (u_max - d) - v . n``, so the
 zero level of the value (``D* = 0``) is the true edge and not the staircase of frozen
-cell centres; the terminal cost just outside is raised to the same extension. The
+cell centres; the terminal cost just outside is raised to the same extension. ``v`` is the current on
+the edge, at the point nearest the frozen cell, over water (`edge_stencil`). The
 argument (why the map is unbiased and why a vessel following the plan arrives inside
 the true disc) and the measurements are in `strandrisk.reach.reachability`'s docstring.
 Shared by the value solve (`strandrisk.reach.reachability`) and the hours-in-hazard
@@ -114,3 +115,69 @@ def frozen_value(phi, n_x, n_y, vx, vy, ueff, sigma_min, tau):
     they cannot reach (optimistic); tapered, it errs late there, never early.
     """
     return phi * tapered_slope(ueff - (vx * n_x + vy * n_y), sigma_min, jnp) - tau
+
+
+def edge_stencil(lon, lat, target, frozen, obstacle):
+    """Where each frozen cell reads the current of its extension: the disc's edge.
+
+    ``sigma = ueff - v . n`` is the speed at which the best heading crosses the edge,
+    so ``v`` is the current on the edge (at the point nearest the cell), not at the
+    cell's centre up to 4 cells inside, where a short wave may run the other way
+    (issue 20: 5.1 cells' crossing time early in a turning current). Bilinear in the
+    solver's cells, over water only: corners in obstacles are dropped and the rest
+    renormalised (a coast's cells hold no current, and a disc beside one would read
+    its zeros); a cell with no water corner, and the centre (no normal), read their own.
+
+    Returns
+    -------
+    idx : (4, ny, nx) int32
+        Flat cell indices of the four corners (the cell itself outside the frozen set).
+    w : (4, ny, nx) float32
+        Their weights (1, 0, 0, 0 outside the frozen set).
+    """
+    ny, nx = frozen.shape
+    t_lon, t_lat, t_r = target
+    lon2, lat2 = np.meshgrid(lon, lat)
+    d_lon, d_lat = lon2 - t_lon, lat2 - t_lat
+    dist = np.hypot(d_lon, d_lat)
+    use = frozen & (dist > 0)
+    safe = np.where(dist > 0, dist, 1.0)
+    e_lon = np.where(use, t_lon + t_r * d_lon / safe, lon2)
+    e_lat = np.where(use, t_lat + t_r * d_lat / safe, lat2)
+    fx = (e_lon - lon[0]) / (lon[1] - lon[0])
+    fy = (e_lat - lat[0]) / (lat[1] - lat[0])
+    i0 = np.clip(np.floor(fx).astype(int), 0, nx - 2)
+    j0 = np.clip(np.floor(fy).astype(int), 0, ny - 2)
+    a = np.clip(fx - i0, 0.0, 1.0)
+    b = np.clip(fy - j0, 0.0, 1.0)
+    jj = np.stack([j0, j0, j0 + 1, j0 + 1])
+    ii = np.stack([i0, i0 + 1, i0, i0 + 1])
+    w = np.stack([(1 - a) * (1 - b), a * (1 - b), (1 - a) * b, a * b])
+    w = np.where(obstacle[jj, ii], 0.0, w)
+    total = w.sum(axis=0)
+    use &= total > 0
+    w = np.where(use, w / np.where(total > 0, total, 1.0), 0.0)
+    own = np.arange(ny * nx).reshape(ny, nx)
+    idx = np.where(use, jj * nx + ii, own)
+    w[0] = np.where(use, w[0], 1.0)
+    return idx.astype(np.int32), w.astype(np.float32)
+
+
+def edge_fields(u, v, frozen, idx, w):
+    """``u, v`` (nt, ny, nx) with each frozen cell's current read on the edge.
+
+    Copies (float32) of the currents, the frozen cells' values replaced by their
+    `edge_stencil` average at every field time: the kernels interpolate them in time
+    as they do the currents, so the extension costs no gather per step (a gather on
+    the whole grid made the gyre's solve 4.7x slower).
+    """
+    out = []
+    for f in (u, v):
+        f = np.asarray(f, np.float32)
+        e = f.copy()
+        if frozen.any():
+            flat = f.reshape(f.shape[0], -1)
+            e[:, frozen] = np.einsum("kc,tkc->tc", w[:, frozen],
+                                     flat[:, idx[:, frozen]]).astype(np.float32)
+        out.append(e)
+    return tuple(out)
