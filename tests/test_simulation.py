@@ -319,10 +319,34 @@ def test_constant_heading_in_zero_current_moves_at_u_max_and_is_capped():
     np.testing.assert_allclose(r.path_length_km.values, 8.64, rtol=1e-6)
 
 
+class SharedHeading(ConstantHeading):
+    """`ConstantHeading` that lets `simulate` pad its vessels (no per-vessel params)."""
+
+    params_shared_by_vessels = True
+
+
+class PerVesselHeading:
+    """One heading per vessel: ``params`` with a leading particle axis (not padded)."""
+
+    replan_interval = None
+    u_max_mps = 0.1
+
+    def __init__(self, headings_deg):
+        self.h = np.deg2rad(np.asarray(headings_deg, float))
+
+    def plan(self, t, t_ref):
+        return jnp.stack([0.1 * np.cos(self.h), 0.1 * np.sin(self.h)])
+
+    @staticmethod
+    def thrust(params, lon, lat, t_s):
+        return params[0], params[1]
+
+
 def test_vessel_counts_share_a_compiled_window_and_the_padding_changes_nothing():
-    # Controlled vessels are padded to a power of two (inactive copies), so 5 and 7
-    # vessels run one compiled window (1.7 s of XLA each before); the first five of
-    # seven end bit for bit where the five alone end (a double gyre, thrust at 30 deg).
+    # Vessels of a controller without per-vessel params are padded to a power of two
+    # (inactive copies), so 5 and 7 vessels run one compiled window (1.7 s of XLA
+    # each before); the first five of seven end bit for bit where the five alone end
+    # (a double gyre, thrust at 30 deg).
     from strandrisk.sim.simulation import _run_window
 
     ds = an.double_gyre(epsilon=0.25, resolution_deg=0.1, times=daily(2))
@@ -332,11 +356,24 @@ def test_vessel_counts_share_a_compiled_window_and_the_padding_changes_nothing()
     for n in (5, 7):
         before = _run_window._cache_size()
         runs[n] = simulate(ds, lon0[:n], lat0[:n], T0, duration=DAY,
-                           controller=ConstantHeading(0.1, 0.08, 30.0), progress=False)
+                           controller=SharedHeading(0.1, 0.08, 30.0), progress=False)
         compiled = _run_window._cache_size() - before
         assert compiled <= (1 if n == 5 else 0), (n, compiled)
     for var in runs[5].data_vars:
         np.testing.assert_array_equal(runs[7][var].values[:5], runs[5][var].values, var)
+
+
+def test_params_with_one_entry_per_vessel_line_up_with_the_vessels():
+    # A plan with a leading particle axis (the module's contract): 5 vessels, 5
+    # headings, in zero current each moves 8.64 km a day along its own heading (to
+    # 1e-6 deg: the 45-degree one sees cos(lat) change on the way).
+    ds = zero_current(2)
+    heads = np.array([0.0, 90.0, 180.0, 270.0, 45.0])
+    r = simulate(ds, np.zeros(5), np.zeros(5), T0, duration=DAY,
+                 controller=PerVesselHeading(heads), progress=False)
+    d = 0.1 * 86400 / grid.M_PER_DEG
+    np.testing.assert_allclose(r.end_lon.values, d * np.cos(np.deg2rad(heads)), atol=1e-6)
+    np.testing.assert_allclose(r.end_lat.values, d * np.sin(np.deg2rad(heads)), atol=1e-6)
 
 
 class DailyTurn:

@@ -212,7 +212,8 @@ def hazard_variables(ttr_h, value_h, gxs, gys, *, weight, budget_s, u, v, field_
     """``ttr_h``, ``cost_h`` and ``hazard_h`` of a hazard solve (dict of Dataset variables).
 
     ``ttr_h``, ``value_h`` are the kernel's (hours); ``budget_s`` the raised terminal cost;
-    ``tgt_geom``, ``sigma_min`` the target's signed-distance geometry (`solve_mtr`).
+    ``tgt_geom``, ``sigma_min`` the target's signed-distance geometry and ``u_edge``,
+    ``v_edge`` the currents its frozen cells read (`solve_mtr`).
     """
     f32 = np.float32
     value_h = np.asarray(value_h)

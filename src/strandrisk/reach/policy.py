@@ -152,6 +152,9 @@ class SolutionController:
         A `strandrisk.reach.reachability.solve_mtr` result; its ``u_max_mps`` is the thrust.
     """
 
+    #: the plan is the solution's grids, the same for every vessel (`simulate` pads)
+    params_shared_by_vessels = True
+
     replan_interval = None
 
     def __init__(self, solution: xr.Dataset):

@@ -144,8 +144,8 @@ def edge_stencil(lon, lat, target, frozen, obstacle):
     safe = np.where(dist > 0, dist, 1.0)
     e_lon = np.where(use, t_lon + t_r * d_lon / safe, lon2)
     e_lat = np.where(use, t_lat + t_r * d_lat / safe, lat2)
-    fx = (e_lon - lon[0]) / (lon[1] - lon[0])
-    fy = (e_lat - lat[0]) / (lat[1] - lat[0])
+    fx = (e_lon - lon[0]) / ((lon[-1] - lon[0]) / (nx - 1))  # the mean spacing: axes
+    fy = (e_lat - lat[0]) / ((lat[-1] - lat[0]) / (ny - 1))  # may wobble (`axis_step`)
     i0 = np.clip(np.floor(fx).astype(int), 0, nx - 2)
     j0 = np.clip(np.floor(fy).astype(int), 0, ny - 2)
     a = np.clip(fx - i0, 0.0, 1.0)

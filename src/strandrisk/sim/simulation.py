@@ -45,7 +45,10 @@ controller, the same as ``controller=None``)::
 are seconds since ``t_ref``, the start of the run. ``thrust`` is evaluated at the
 start of every step and held through its RK stages (zero-order hold: a vessel that
 sets its heading every 10 minutes); its magnitude is capped at ``u_max_mps``. Arrays
-of ``params`` with a leading particle axis line up with the input particle order.
+of ``params`` with a leading particle axis line up with the input particle order. A
+controller whose ``params`` hold no such array may say so with the class attribute
+``params_shared_by_vessels = True``: its vessels are then padded to a power of two
+(inactive copies), so runs with different numbers of vessels share a compiled step.
 
 Streaming
 ---------
@@ -148,7 +151,11 @@ class Controller(Protocol):
 
     @staticmethod
     def thrust(params, lon, lat, t_s):
-        """Return ``(u_east_mps, u_north_mps)``, each (n,), with ``|u| <= u_max_mps``."""
+        """Return ``(u_east_mps, u_north_mps)``, each like ``lon``, with ``|u| <= u_max_mps``.
+
+        ``lon`` holds the n vessels in order, or more (padded copies after them) where
+        the controller sets ``params_shared_by_vessels``.
+        """
         ...
 
 
@@ -866,7 +873,12 @@ class _Run:
         """One batch (free floaters or every vessel) through one window, in JAX."""
         with jax.enable_x64(self.precision == "float64"):  # the flag is per thread
             fdt, s0, s1, n = self.fdt, self.s0, self.s1, self.n
-            nb = _bucket(part.size, n) if self.floating else _bucket(part.size, least=1)
+            if self.floating:
+                nb = _bucket(part.size, n)
+            elif getattr(self.ctrl, "params_shared_by_vessels", False):
+                nb = _bucket(part.size, least=1)  # no per-vessel params to pad
+            else:
+                nb = n
             idx = (np.concatenate([part, np.full(nb - part.size, part[0])])
                    if nb > part.size else part)
             pad_mask = np.arange(nb) >= part.size

@@ -257,6 +257,9 @@ class HJController:
         The box's obstacle distance map (used only with the switch).
     """
 
+    #: the plan is the solve's grids, the same for every vessel (`simulate` pads)
+    params_shared_by_vessels = True
+
     def __init__(self, spec: ControllerSpec, cache: SolveCache, distance: DistanceMap):
         self.spec, self.cache, self.distance = spec, cache, distance
         self.u_max_mps = cache.u_max_mps

@@ -44,8 +44,10 @@ def stranding_z_test(k_baseline: int, n_baseline: int, k: int, n: int) -> tuple[
     return float(z), float(norm.sf(z))
 
 
-def wilson_interval(k, n, confidence: float = 0.95):
+def wilson_interval(k, n, confidence: float = 0.95, *, alpha: float | None = None):
     """Wilson score interval for a binomial rate ``k / n`` (arrays broadcast).
+
+    ``alpha`` (1 - confidence) instead of ``confidence``, passed on as given.
 
     Returns
     -------
@@ -55,7 +57,8 @@ def wilson_interval(k, n, confidence: float = 0.95):
     from statsmodels.stats.proportion import proportion_confint
 
     k, n = np.asarray(k), np.asarray(n)
-    low, high = proportion_confint(k, n, alpha=1.0 - confidence, method="wilson")
+    alpha = 1.0 - confidence if alpha is None else alpha
+    low, high = proportion_confint(k, n, alpha=alpha, method="wilson")
     # The bounds are exactly 0 at k = 0 and 1 at k = n; the formula's rounding gave
     # 8.7e-17 above a rate of 0 (the sensitivity preset's Switch-MTR, no stranding),
     # a negative error bar that matplotlib refuses.

@@ -208,7 +208,7 @@ def summarize(result: xr.Dataset, durations_days=(10, 90), *, alpha: float = 0.0
         lab = outcome_after(one, d)
         for o in _OUTCOMES:
             k = int((lab == o).sum())
-            lo, hi = (float(x) for x in wilson_interval(k, n, 1.0 - alpha))
+            lo, hi = (float(x) for x in wilson_interval(k, n, alpha=alpha))
             rows.append({"duration_days": d, "outcome": o, "count": k, "n": n,
                          "share": k / n, "ci_low": lo, "ci_high": hi,
                          "paper_share": PAPER_SHARES.get(d, {}).get(o, np.nan)})
