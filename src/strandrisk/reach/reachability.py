@@ -510,7 +510,8 @@ class _Kernel:
 
     def currents_at(self, t, edge=False):
         """The currents at ``t``; ``edge``: with the frozen cells' read on the disc's
-        edge (`target_edge.edge_fields`), what their extension's ``sigma`` takes."""
+        edge (`target_edge.edge_fields`), what their extension's ``sigma`` takes.
+        """
         u, v = (self.u_edge, self.v_edge) if edge else (self.u, self.v)
         i, w = schemes.time_weights(self.field_t, t)
         return (1.0 - w) * u[i] + w * u[i + 1], (1.0 - w) * v[i] + w * v[i + 1]

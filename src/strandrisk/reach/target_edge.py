@@ -3,12 +3,13 @@
 The frozen cells of the target disc hold the exact value's linear extension through
 the disc's edge, ``J = phi / sigma - tau`` with ``sigma = (u_max - d) - v . n``, so the
 zero level of the value (``D* = 0``) is the true edge and not the staircase of frozen
-cell centres; the terminal cost just outside is raised to the same extension. ``v`` is the current on
-the edge, at the point nearest the frozen cell, over water (`edge_stencil`). The
-argument (why the map is unbiased and why a vessel following the plan arrives inside
-the true disc) and the measurements are in `strandrisk.reach.reachability`'s docstring.
-Shared by the value solve (`strandrisk.reach.reachability`) and the hours-in-hazard
-transport (`strandrisk.reach.hazard_cost`), which carries the same extension.
+cell centres; the terminal cost just outside is raised to the same extension. ``v``
+is the current on the edge, at the point nearest the frozen cell, over water
+(`edge_stencil`). The argument (why the map is unbiased and why a vessel following
+the plan arrives inside the true disc) and the measurements are in
+`strandrisk.reach.reachability`'s docstring. Shared by the value solve
+(`strandrisk.reach.reachability`) and the hours-in-hazard transport
+(`strandrisk.reach.hazard_cost`), which carries the same extension.
 """
 
 from __future__ import annotations
