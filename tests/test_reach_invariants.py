@@ -407,7 +407,7 @@ def test_the_frozen_cells_read_the_current_on_the_disc_edge_over_water_only():
     X, Y = np.meshgrid(LON, LAT)
     u = np.sin(3 * X) + Y ** 2
     v = np.cos(2 * Y) * X
-    idx, w = edge_stencil(LON, LAT, target, frozen, np.zeros((N, N), bool))
+    idx, w = edge_stencil(X, Y, target, frozen, np.zeros((N, N), bool))
     eu, ev = (a[0] for a in edge_fields(u[None], v[None], frozen, idx, w))
     d = np.hypot(X - target[0], Y - target[1])
     inside = frozen & (d > 0)
@@ -422,7 +422,7 @@ def test_the_frozen_cells_read_the_current_on_the_disc_edge_over_water_only():
                         if (c := idx[:, j, i][np.argmax(w[:, j, i])]) != j * N + i)
     shoal = np.zeros((N, N), bool)
     shoal.flat[corner] = True
-    idx2, w2 = edge_stencil(LON, LAT, target, frozen & ~shoal, shoal)
+    idx2, w2 = edge_stencil(X, Y, target, frozen & ~shoal, shoal)
     assert np.isclose(w2[:, j, i].sum(), 1.0)
     assert not (shoal.flat[idx2[:, j, i]] & (w2[:, j, i] > 0)).any()
     assert (w2[:, j, i] > 0).sum() >= 2  # the rest of the stencil, not the cell alone

@@ -997,7 +997,7 @@ def _setup(cur, lat, lon, target, obstacles, s, t0, t1, u_max_mps, disturbance_m
     frozen = target_mask & signed  # the staircase's frozen values take no current
     u_edge, v_edge = target_edge.edge_fields(
         u_arr, v_arr, frozen,
-        *target_edge.edge_stencil(lon, lat, (t_lon, t_lat, t_r), frozen, obstacle))
+        *target_edge.edge_stencil(LON2, LAT2, (t_lon, t_lat, t_r), frozen, obstacle))
     budget_s = w_hazard * span_s  # hazard: J <= budget is the reachable set (hazard_cost)
     g0 = hazard_cost.raise_terminal(g0, target_mask, budget_s,
                                     (dist_deg - t_r) / (RAMP * min(dlon, dlat)))

@@ -118,7 +118,7 @@ def frozen_value(phi, n_x, n_y, vx, vy, ueff, sigma_min, tau):
     return phi * tapered_slope(ueff - (vx * n_x + vy * n_y), sigma_min, jnp) - tau
 
 
-def edge_stencil(lon, lat, target, frozen, obstacle):
+def edge_stencil(lon2, lat2, target, frozen, obstacle):
     """Where each frozen cell reads the current of its extension: the disc's edge.
 
     ``sigma = ueff - v . n`` is the speed at which the best heading crosses the edge,
@@ -129,6 +129,8 @@ def edge_stencil(lon, lat, target, frozen, obstacle):
     renormalised (a coast's cells hold no current, and a disc beside one would read
     its zeros); a cell with no water corner, and the centre (no normal), read their own.
 
+    ``lon2``, ``lat2``: the cell centres (ny, nx), as `edge_geometry` takes them.
+
     Returns
     -------
     idx : (4, ny, nx) int32
@@ -138,7 +140,7 @@ def edge_stencil(lon, lat, target, frozen, obstacle):
     """
     ny, nx = frozen.shape
     t_lon, t_lat, t_r = target
-    lon2, lat2 = np.meshgrid(lon, lat)
+    lon, lat = lon2[0], lat2[:, 0]
     d_lon, d_lat = lon2 - t_lon, lat2 - t_lat
     dist = np.hypot(d_lon, d_lat)
     use = frozen & (dist > 0)
@@ -172,13 +174,14 @@ def edge_fields(u, v, frozen, idx, w):
     as they do the currents, so the extension costs no gather per step (a gather on
     the whole grid made the gyre's solve 4.7x slower).
     """
+    u, v = np.asarray(u, np.float32), np.asarray(v, np.float32)
+    if not frozen.any():  # the staircase target: nothing to replace, no copies
+        return u, v
     out = []
     for f in (u, v):
-        f = np.asarray(f, np.float32)
         e = f.copy()
-        if frozen.any():
-            flat = f.reshape(f.shape[0], -1)
-            e[:, frozen] = np.einsum("kc,tkc->tc", w[:, frozen],
-                                     flat[:, idx[:, frozen]]).astype(np.float32)
+        e[:, frozen] = np.einsum("kc,tkc->tc", w[:, frozen],
+                                 f.reshape(f.shape[0], -1)[:, idx[:, frozen]]
+                                 ).astype(np.float32)
         out.append(e)
     return tuple(out)
