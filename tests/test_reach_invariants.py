@@ -315,8 +315,11 @@ def front_gap_cells(a, b):
 # behind where shoals sit on the box's edge beside the disc's outflow: the floored
 # ghost there falls as the shoal's shadow raises the cell inland, and the edge cell
 # stops rising. Second case: 11 behind, shoals in cells adjacent to the free tube,
-# whose square the free front crosses though their centre is never reached (a cell
-# clear of the tube: 1-3.6 behind). Behind is pessimistic. Strict: a fix turns it red.
+# whose square the free front crosses though their centre is never reached; an
+# ablation puts the whole gap on one shoal 1.6 cells off the disc's edge, a cell clear
+# of the tube, in a current 2.7x the thrust: the mechanism of the closed-form xfail
+# below (a shoal's shadow smears up the row). Behind is pessimistic. Strict: a fix
+# turns it red.
 NEVER_IN_REACH = [dict(speed=0.0, heading=0.0, wave=0.3, k_deg=1.0, phase=phase, turn=0.0,
                        kind="shoals", tx=6, ty=6, seed=0) for phase in (4.125, 1.5)]
 
@@ -335,6 +338,65 @@ def test_obstacles_never_in_reach_do_not_move_the_front(c):
     a, b = sol.ttr_h.values, free.ttr_h.values
     assert front_gap_cells(a, b) <= 1.5 and front_gap_cells(b, a) <= 1.5
 
+
+
+def _leg_s(d_m, v, ueff):
+    """Seconds to cross the displacement ``d_m`` (m) in the uniform current ``v`` (m/s)
+    at thrust ``ueff``: the ground speed along ``d`` is ``v . e + sqrt(ueff^2 - (v x
+    e)^2)`` (inf where the cross-current beats the thrust or the speed is <= 0)."""
+    e = d_m / np.hypot(*d_m)
+    cross = v[0] * e[1] - v[1] * e[0]
+    if abs(cross) > ueff:
+        return np.inf
+    speed = v @ e + np.sqrt(ueff**2 - cross**2)
+    return np.hypot(*d_m) / speed if speed > 0 else np.inf
+
+
+# The mechanism behind both cases above (measured, session of 2026-12-25). A one-cell
+# shoal in a uniform 0.27 m/s current (2.7x the thrust) towards the disc, 10 cells up
+# the disc's row: the continuum's inescapable shadow ends 0.5 (1 + v / sqrt(v^2 -
+# u^2)) = 1.75 cells upstream (the solver's inf cells: 1, right), and every start
+# further up slips past the shoal's corner at most 0.8 h later than without it (the
+# detour below). The solver makes the row 2.5-16 h later 5-12 cells up and 4 cells
+# unreachable (NaN, 18-23 h without the shoal); first order everywhere: twice that;
+# refine=2: 1.4-11 h and 3.5 cells. Why: next to a capped cell the walled scheme's
+# Godunov slope, where the current beats the thrust into it, is the upwind cap slope
+# whatever the other axis offers -- it treats the capped cell as a full square of
+# wall. A shadow tip narrower than a cell is then a cell tall, and its own upstream
+# neighbour sees a wall again: the cap's smear runs up the row at ~|v| - u (it is
+# stopped only by the j_wall / j_high thresholds), where the continuum's tip narrows
+# to nothing within 1.75 cells. It errs late (pessimistic: no unsafe plan), but it
+# moves the front where the shoal is never in reach. A fix needs the shadow's edge
+# below the cell (an avoid value of its own, smooth, whose zero level is the tip).
+@pytest.mark.xfail(strict=True, reason="issue 20: a capped cell is a full square of wall "
+                   "to its upstream neighbour, so a shoal's shadow smears up the row")
+@pytest.mark.parametrize("speed", [0.27, 0.5])
+def test_a_shoal_delays_the_starts_up_current_of_it_by_no_more_than_the_detour(speed):
+    u = np.full((TIMES.size, N, N), speed, np.float32)
+    ds = currents_dataset(u, np.zeros_like(u), TIMES, LAT, LON)
+    row, shoal, centre = 16, 18, 28
+    target = (float(LON[centre]), float(LAT[row]), RADIUS)
+    m = np.zeros((N, N), bool)
+    m[row, shoal] = True
+    sol = solve_mtr(ds, target, u_max_mps=U_MAX, obstacles=obstacles(m), policy=False)
+    _, cell_h = kinematic_bound_h(ds, target)
+    hx = RES * M_PER_DEG * np.cos(np.deg2rad(LAT[row]))
+    hy = RES * M_PER_DEG
+    current = np.array([speed, 0.0])
+    # A route round the shoal's south side (shoal centre at the origin, metres): to its
+    # south-west corner, along its south side, then to the point of the centre line at
+    # the disc's radius (inside the disc): an upper bound of the trip with the shoal.
+    sw, se = np.array([-hx / 2, -hy / 2]), np.array([hx / 2, -hy / 2])
+    into_disc = np.array([(centre - shoal) * hx - RADIUS / RES * hx, se[1]])
+    tip = 0.5 * (1 + speed / np.sqrt(speed**2 - U_MAX**2))
+    late = []
+    for j in range(4, shoal - int(np.ceil(tip))):
+        start = np.array([(j - shoal) * hx, 0.0])
+        detour_h = (_leg_s(sw - start, current, U_MAX) + _leg_s(se - sw, current, U_MAX)
+                    + _leg_s(into_disc - se, current, U_MAX)) / 3600.0
+        ttr = float(sol.ttr_h.values[0, row, j])
+        late.append(np.inf if np.isnan(ttr) else ttr - detour_h)
+    assert max(late) <= cell_h, np.round(late, 1)
 
 @pytest.mark.parametrize("scheme", ["first", "weno3"])
 def test_one_shoal_on_the_box_edge_beside_an_outflow_edge_makes_nothing_reachable(scheme):
