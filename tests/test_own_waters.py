@@ -252,3 +252,49 @@ def test_without_forecasts_the_plans_use_persistence_of_the_hindcast(own_files):
                      hindcast_paths=str(own_files / "copernicus" / "*.nc"),
                      elevation_path=str(own_files / "gebco.nc")).data_label
     assert "persistence forecasts" in label and "REAL hindcast" in label
+
+
+_TWO_THREADS = """
+import sys, threading, time
+import numpy as np
+from strandrisk.fields.currents import FileCurrentSource
+root, seconds = sys.argv[1], float(sys.argv[2])
+src = FileCurrentSource(root + "/copernicus/*.nc", root + "/hycom")
+t0, hour = src.start, np.timedelta64(1, "h")
+region = (-88.0, -86.0, 26.0, 28.0)
+go, n = threading.Barrier(2), [0, 0]
+def truth():  # the simulator's prefetch thread: the next window of the truth
+    go.wait()
+    stop, k = time.time() + seconds, 0
+    while time.time() < stop:
+        ds = src.hindcast(t0 + (k % 150) * hour, t0 + (k % 150 + 24) * hour, region)
+        ds["u"].values, ds["v"].values
+        if k % 5 == 0:  # and a run opening its archive (a second source, a new kernel)
+            FileCurrentSource(root + "/copernicus/*.nc", root + "/hycom").start
+        n[0], k = n[0] + 1, k + 7
+def plan():  # the controller in the main thread: the day's forecast run
+    go.wait()
+    stop, k = time.time() + seconds, 0
+    while time.time() < stop:
+        src.forecast(t0 + (k % 8) * 24 * hour + 3 * hour, region).load()
+        n[1], k = n[1] + 1, k + 1
+threads = [threading.Thread(target=f) for f in (truth, plan)]
+[t.start() for t in threads]
+[t.join() for t in threads]
+print(n)
+"""
+
+
+def test_two_threads_read_the_truth_and_open_forecast_runs_without_a_crash(own_files):
+    # The simulator reads the next truth window in a thread while the controller opens
+    # the day's forecast run: netCDF-C / HDF5 are not thread-safe and xarray's locks
+    # leave open_dataset partly unguarded (pydata/xarray#9779). Before the package's
+    # one NetCDF lock (`strandrisk.fields.file_lock`) this killed a notebook kernel in
+    # libhdf5 (a fresh clone's make test, 2026-12-25); two threads as here segfaulted
+    # within seconds, 4 runs of 4. In a subprocess, so a crash is a failure, not a
+    # dead test worker.
+    run = subprocess.run([sys.executable, "-c", _TWO_THREADS, str(own_files), "4"],
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, (run.returncode, run.stderr[-2000:])
+    windows, forecasts = json.loads(run.stdout.strip().splitlines()[-1])
+    assert windows > 10 and forecasts > 10

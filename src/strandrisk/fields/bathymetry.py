@@ -33,6 +33,7 @@ import xarray as xr
 from scipy.spatial import cKDTree
 
 from . import embedded, paths
+from .file_lock import NETCDF_LOCK, open_netcdf
 from .files import atomic_path
 from .grid import (
     EARTH_RADIUS_M,
@@ -79,7 +80,7 @@ def open_elevation(path) -> xr.DataArray:
     path = Path(path)
     if not path.exists():
         raise ValueError(f"{path}: elevation file not found")
-    ds = xr.open_dataset(path, chunks={}, mask_and_scale=True)
+    ds = open_netcdf(path, chunks={}, mask_and_scale=True)
     name = next((n for n in _ELEVATION_NAMES if n in ds.data_vars), None)
     if name is None:
         raise ValueError(
@@ -506,7 +507,7 @@ def _cache_path(key: str) -> Path:
 
 def _read_cache(path: Path):
     try:
-        with xr.open_dataset(path, engine="netcdf4") as ds:
+        with NETCDF_LOCK, open_netcdf(path, engine="netcdf4") as ds:
             ds = ds.load()
     except (OSError, ValueError):
         return None
@@ -518,7 +519,7 @@ def _read_cache(path: Path):
 
 def _write_cache(ds: xr.Dataset, path: Path) -> None:
     enc = {v: {"zlib": True, "complevel": 1} for v in ds.data_vars}
-    with atomic_path(path) as tmp:
+    with atomic_path(path) as tmp, NETCDF_LOCK:
         ds.to_netcdf(tmp, engine="netcdf4", encoding=enc)
 
 

@@ -41,6 +41,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
+from .file_lock import NETCDF_LOCK, open_netcdf
 from .geostrophy import SSH_NAMES, geostrophic_currents
 from .grid import as_region, wrap_lon
 from .schema import DIMS, LAT, LON, TIME, VELOCITY_UNITS, bracket, check_currents, held
@@ -209,9 +210,17 @@ def _velocity_names(ds: xr.Dataset, source: str) -> tuple[str, str, str]:
 
 
 def _open_file(path: str, region=None) -> xr.Dataset:
-    """One file -> canonical layout, lazily indexed (not read), NaN kept, not yet scaled."""
+    """One file -> canonical layout, lazily indexed (not read), NaN kept, not yet scaled.
+
+    Opened and inspected under `file_lock.NETCDF_LOCK`, the lock of its lazy reads.
+    """
+    with NETCDF_LOCK:
+        return _open_file_locked(path, region)
+
+
+def _open_file_locked(path: str, region) -> xr.Dataset:
     try:
-        raw = xr.open_dataset(path, decode_timedelta=False)
+        raw = open_netcdf(path, decode_timedelta=False)
     except (OSError, ValueError) as err:
         raise ValueError(f"{path}: cannot open as NetCDF ({err})") from err
     layout, un, vn = _velocity_names(raw, path)
@@ -480,10 +489,10 @@ def issue_time(path: str) -> np.datetime64:
     ``time_origin`` epoch on the time axis) or after the last is ignored.
     """
     try:
-        ds = xr.open_dataset(path, decode_timedelta=False)
+        ds = open_netcdf(path, decode_timedelta=False)
     except (OSError, ValueError) as err:
         raise ValueError(f"{path}: cannot open as NetCDF ({err})") from err
-    with ds:
+    with NETCDF_LOCK, ds:
         layout, un, _ = _velocity_names(ds, path)
         tdim = "time" if "time" in ds[un].dims else None
         if tdim is None or ds.sizes[tdim] == 0:

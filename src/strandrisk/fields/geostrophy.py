@@ -24,6 +24,7 @@ import os
 import numpy as np
 import xarray as xr
 
+from .file_lock import NETCDF_LOCK, open_netcdf
 from .grid import EARTH_RADIUS_M, wrap_lon
 from .schema import DIMS, LAT, LON, TIME, VELOCITY_UNITS, check_currents
 
@@ -182,7 +183,7 @@ def geostrophic_currents(ssh, *, g: float = GRAVITY_MPS2,
     if isinstance(ssh, (str, os.PathLike)):
         source = os.fspath(ssh)
         try:
-            with xr.open_dataset(source) as raw:
+            with NETCDF_LOCK, open_netcdf(source) as raw:
                 return geostrophic_currents(raw.load().assign_attrs(path=source), g=g,
                                             equatorial_band_deg=equatorial_band_deg)
         except OSError as err:

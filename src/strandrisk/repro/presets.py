@@ -40,13 +40,12 @@ def inside(inner, outer, eps: float = 1e-6) -> bool:
 
 def _ssh_extent(path: Path, name: str):
     """(region of the cells, first time, last time) of an SSH file, read lazily."""
-    import xarray as xr
-
+    from ..fields.file_lock import NETCDF_LOCK, open_netcdf
     from ..fields.geostrophy import SSH_NAMES
 
     if not path.is_file():
         raise PresetError(f"{name}: key 'ssh_paths' names no file: {path}")
-    with xr.open_dataset(path) as ds:
+    with NETCDF_LOCK, open_netcdf(path) as ds:
         lat = next((ds[n].values for n in ("lat", "latitude") if n in ds.coords), None)
         lon = next((ds[n].values for n in ("lon", "longitude") if n in ds.coords), None)
         if lat is None or lon is None or not any(n in ds for n in SSH_NAMES):

@@ -203,8 +203,6 @@ class Scenario:
         import os
         from pathlib import Path
 
-        import xarray as xr
-
         from ..study.benchmark import run_benchmark
         from ..study.cluster import dask_client
 
@@ -214,7 +212,9 @@ class Scenario:
                   else self.hazard_layers(hazard_half_width_km))
         missions_path = results / "missions.nc"
         if missions_path.is_file():
-            missions = xr.load_dataset(missions_path)
+            from ..study.missions import load_missions
+
+            missions = load_missions(missions_path)
         else:
             from ..study.missions import generate_missions
 

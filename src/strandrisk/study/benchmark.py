@@ -36,6 +36,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
+from ..fields.file_lock import NETCDF_LOCK
 from ..fields.files import write_bytes_atomic
 from ..fields.grid import Region
 from ..fields.schema import OUTCOME_FLAGS
@@ -214,7 +215,9 @@ class ResultsStore:
                     f"{self.path}")
         else:
             self.records_dir.mkdir(parents=True, exist_ok=True)
-            write_bytes_atomic(self.path / "missions.nc", missions.to_netcdf())
+            with NETCDF_LOCK:
+                data = missions.to_netcdf()
+            write_bytes_atomic(self.path / "missions.nc", data)
             write_bytes_atomic(meta_path, json.dumps(self.meta, indent=1).encode())
         self.records_dir.mkdir(parents=True, exist_ok=True)
 

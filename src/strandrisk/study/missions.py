@@ -32,6 +32,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
+from ..fields.file_lock import NETCDF_LOCK, open_netcdf
 from ..fields.files import atomic_path
 from ..fields.grid import M_PER_DEG, PAPER_REGION, Region, as_region
 
@@ -260,7 +261,7 @@ def save_missions(ds: xr.Dataset, path) -> tuple[Path, Path]:
     """Write the mission set as NetCDF and CSV (same stem); atomically."""
     path = Path(path)
     nc, csv = path.with_suffix(".nc"), path.with_suffix(".csv")
-    with atomic_path(nc) as tmp:
+    with atomic_path(nc) as tmp, NETCDF_LOCK:
         ds.to_netcdf(tmp)
     with atomic_path(csv) as tmp:
         ds.to_dataframe().to_csv(tmp)
@@ -270,5 +271,5 @@ def save_missions(ds: xr.Dataset, path) -> tuple[Path, Path]:
 def load_missions(path) -> xr.Dataset:
     """Read a mission set written by `save_missions`."""
     path = Path(path).with_suffix(".nc")
-    with xr.open_dataset(path) as ds:
+    with NETCDF_LOCK, open_netcdf(path) as ds:
         return ds.load()
