@@ -24,14 +24,15 @@ Measured 2026-12-25, in a uniform current, 10 cells up the disc's row from a one
 shoal: ``cap`` makes the whole row unreachable; ``avoid`` ends the shadow where the
 continuum does (1 cell at 0.27 m/s, 2 at 0.5 m/s; closed form 1.75 and 2.95) and
 delays the starts up the row by 0.7-1.7 h (mean fill; max fill 1.3-7.2 h) against the
-same scheme without the shoal (the route round the shoal's corner takes at most 0.8 h
-more; one cell's crossing is 2.1 h). But in the two never-in-reach layouts of the
-test module (a pure 0.3 m/s wave, shoals only where the free tube never reaches),
-where ``cap`` leaves this scheme's front unmoved, ``avoid`` puts it 2 and 15 cells
-ahead with either fill: a filled corner stands in for a cell the free tube never
-reaches with a value of its reached neighbours, which is optimistic. So an avoid
-value ends the smear, but J's values beside the shadow need a fill that is an upper
-bound of the true value there; it is not yet a fix.
+same scheme without the shoal: within the test's bound (the route round the shoal's
+corner takes at most 0.8 h more, and one cell's crossing, 2.1 h, is allowed). In the
+two never-in-reach layouts of the test module (a pure 0.3 m/s wave, shoals only where
+the free tube never reaches) ``avoid`` moves the front 1 cell ahead and 0 behind in
+both (the test allows 1.5), on the box's edge beside edge shoals. (A first version
+let feet outside the box raise ``A``, so the box edge acted as a shadow to be filled:
+2 and 15 cells ahead. Outside the box says nothing of the obstacles.) So an avoid
+value of its own passes both the closed form and the never-in-reach tests here, with
+a brute-force scheme; the solver's walled WENO scheme does not have it yet.
 """
 
 import sys
@@ -112,7 +113,10 @@ def solve(vx, vy, u, h, target, obstacle, horizon_s, *, mode, n_head=48, cfl=0.5
         tau += dt
         J = np.where(target, -tau, best_j)
         if mode == "avoid":
-            A = np.where(target, -1e9, np.maximum(A, np.minimum(best_a, 1e9)))
+            # (A foot outside the box says nothing of the obstacle: where every
+            # heading leaves the box, A keeps its value.)
+            A = np.where(target, -1e9, np.where(np.isfinite(best_a),
+                                                 np.maximum(A, best_a), A))
             J = np.where(A > 0, np.inf, J)
         else:
             J = np.where(obstacle, np.inf, J)
