@@ -33,6 +33,15 @@ let feet outside the box raise ``A``, so the box edge acted as a shadow to be fi
 2 and 15 cells ahead. Outside the box says nothing of the obstacles.) So an avoid
 value of its own passes both the closed form and the never-in-reach tests here, with
 a brute-force scheme; the solver's walled WENO scheme does not have it yet.
+
+``solve_eulerian`` tries it in a first-order Lax-Friedrichs scheme like the solver's:
+with ``cap`` it shows the solver's defect (the row 7-25 h late or unreachable; the
+never-in-reach fronts 3 and 13 cells behind). An Eulerian avoid value ends the
+shadow alike, but J's slope toward a doomed neighbour decides the rest: 0 (``zero``)
+leaves the row 1.8-8.3 h late (fails near the shoal) and the fronts (1 ahead, 1
+behind) and (2, 0); the other side's slope (``linear``) passes the row (-0.1 h) but
+leaks: 16 cells ahead in the second wave layout. Neither is a fix; the semi-Lagrangian
+rule (a foot valid where the interpolated ``A <= 0``) is what works here.
 """
 
 import sys
@@ -123,6 +132,63 @@ def solve(vx, vy, u, h, target, obstacle, horizon_s, *, mode, n_head=48, cfl=0.5
     return J, tau
 
 
+def _pad_slopes(F, h):
+    P = np.pad(F, 1, mode="edge")
+    return ((P[1:-1, 1:-1] - P[1:-1, :-2]) / h, (P[1:-1, 2:] - P[1:-1, 1:-1]) / h,
+            (P[1:-1, 1:-1] - P[:-2, 1:-1]) / h, (P[2:, 1:-1] - P[1:-1, 1:-1]) / h)
+
+
+def _lf_rate(xm, xp, ym, yp, vx, vy, u):
+    p, q = 0.5 * (xm + xp), 0.5 * (ym + yp)
+    return (p * vx + q * vy - u * np.hypot(p, q)
+            + 0.5 * (np.abs(vx) + u) * (xp - xm) + 0.5 * (np.abs(vy) + u) * (yp - ym))
+
+
+def solve_eulerian(vx, vy, u, h, target, obstacle, horizon_s, *, mode, ghost="zero",
+                   cfl=0.5):
+    """First-order Lax-Friedrichs J as the solver's scheme is, the obstacles either
+    capped (``cap``) or doomed by an Eulerian avoid value (``avoid``: ``A_tau = max(0,
+    H(grad A))``), J's slope toward a doomed or obstacle neighbour then 0 (``ghost``
+    ``zero``) or the other side's (``linear``).
+    """
+    rate = (np.abs(vx).max() + u) / h + (np.abs(vy).max() + u) / h
+    n = int(np.ceil(horizon_s * rate / cfl))
+    dt = horizon_s / n
+    d = ndimage.distance_transform_edt(~target) * h
+    J = np.where(target, 0.0, d / (u + np.hypot(vx, vy).max()) + 1.0)
+    cap = 2 * J.max() + horizon_s + 3600
+    if obstacle.any():
+        A = np.where(obstacle, ndimage.distance_transform_edt(obstacle) - 0.5,
+                     -(ndimage.distance_transform_edt(~obstacle) - 0.5)) * h
+    else:
+        A = np.full(J.shape, -1e7)
+    A = np.where(target, -1e7, A)
+    tau = 0.0
+    for _ in range(n):
+        unsafe = obstacle
+        if mode == "avoid":
+            A = np.where(target, -1e7,
+                         A + dt * np.maximum(0.0, _lf_rate(*_pad_slopes(A, h), vx, vy, u)))
+            unsafe = obstacle | (A > 0)
+        Jw = np.where(unsafe, cap, J)
+        xm, xp, ym, yp = _pad_slopes(Jw, h)
+        if mode == "avoid":
+            U = np.pad(unsafe, 1, mode="constant")
+            w, e, s_, n_ = U[1:-1, :-2], U[1:-1, 2:], U[:-2, 1:-1], U[2:, 1:-1]
+            if ghost == "zero":
+                xm, xp = np.where(w, 0.0, xm), np.where(e, 0.0, xp)
+                ym, yp = np.where(s_, 0.0, ym), np.where(n_, 0.0, yp)
+            else:
+                xm, xp = (np.where(w, np.where(e, 0.0, xp), xm),
+                          np.where(e, np.where(w, 0.0, xm), xp))
+                ym, yp = (np.where(s_, np.where(n_, 0.0, yp), ym),
+                          np.where(n_, np.where(s_, 0.0, ym), yp))
+        J = np.minimum(Jw + dt * _lf_rate(xm, xp, ym, yp, vx, vy, u), cap)
+        tau += dt
+        J = np.where(unsafe, cap, np.where(target, -tau, J))
+    return J, tau
+
+
 def _row_delays():
     n, h, u = 33, 2780.0, 0.1
     Y, X = np.mgrid[0:n, 0:n]
@@ -137,6 +203,13 @@ def _row_delays():
             J, _ = solve(vx, vy, u, h, target, shoal, 48 * 3600.0, mode=mode)
             late = (np.where(J <= 0, J, np.nan) - np.where(free <= 0, free, np.nan)) / 3600
             print(f"  {mode:6s}", np.round(late[16, 5:18], 1))
+        free, _ = solve_eulerian(vx, vy, u, h, target, np.zeros_like(shoal), 48 * 3600.0,
+                                 mode="cap")
+        for mode, ghost in (("cap", ""), ("avoid", "zero"), ("avoid", "linear")):
+            J, _ = solve_eulerian(vx, vy, u, h, target, shoal, 48 * 3600.0, mode=mode,
+                                  ghost=ghost)
+            late = (np.where(J <= 0, J, np.nan) - np.where(free <= 0, free, np.nan)) / 3600
+            print(f"  eulerian {mode} {ghost:6s}", np.round(late[16, 5:18], 1))
 
 
 def _never_in_reach():
@@ -158,6 +231,18 @@ def _never_in_reach():
             b = np.where(free <= 0, 1.0, np.nan)[None]
             gaps[mode] = (float(T.front_gap_cells(a, b)), float(T.front_gap_cells(b, a)))
         print(f"never-in-reach phase {c['phase']}: (ahead, behind) cells", gaps)
+        free, _ = solve_eulerian(vx, vy, 0.1, 2760.0, target, np.zeros_like(target),
+                                 48 * 3600.0, mode="cap")
+        mask = T.layout(c["kind"], np.random.default_rng(c["seed"]), tgt) & ~(free <= 0)
+        gaps = {}
+        for mode, ghost in (("cap", ""), ("avoid", "zero"), ("avoid", "linear")):
+            J, _ = solve_eulerian(vx, vy, 0.1, 2760.0, target, mask, 48 * 3600.0,
+                                  mode=mode, ghost=ghost)
+            a = np.where(J <= 0, 1.0, np.nan)[None]
+            b = np.where(free <= 0, 1.0, np.nan)[None]
+            gaps[f"{mode} {ghost}"] = (float(T.front_gap_cells(a, b)),
+                                      float(T.front_gap_cells(b, a)))
+        print("  eulerian:", gaps)
 
 
 if __name__ == "__main__":
