@@ -262,15 +262,15 @@ root, seconds = sys.argv[1], float(sys.argv[2])
 src = FileCurrentSource(root + "/copernicus/*.nc", root + "/hycom")
 t0, hour = src.start, np.timedelta64(1, "h")
 region = (-88.0, -86.0, 26.0, 28.0)
-go, n = threading.Barrier(2), [0, 0]
+go, n, errors = threading.Barrier(2), [0, 0], []
 def truth():  # the simulator's prefetch thread: the next window of the truth
     go.wait()
     stop, k = time.time() + seconds, 0
     while time.time() < stop:
         ds = src.hindcast(t0 + (k % 150) * hour, t0 + (k % 150 + 24) * hour, region)
         ds["u"].values, ds["v"].values
-        if k % 5 == 0:  # and a run opening its archive (a second source, a new kernel)
-            FileCurrentSource(root + "/copernicus/*.nc", root + "/hycom").start
+        # and a run opening its archive (a second source: another notebook's kernel)
+        FileCurrentSource(root + "/copernicus/*.nc", root + "/hycom").start
         n[0], k = n[0] + 1, k + 7
 def plan():  # the controller in the main thread: the day's forecast run
     go.wait()
@@ -278,10 +278,18 @@ def plan():  # the controller in the main thread: the day's forecast run
     while time.time() < stop:
         src.forecast(t0 + (k % 8) * 24 * hour + 3 * hour, region).load()
         n[1], k = n[1] + 1, k + 1
-threads = [threading.Thread(target=f) for f in (truth, plan)]
+def guarded(f):
+    def run():
+        try:
+            f()
+        except BaseException as err:  # an HDF error raised in a thread, not a crash
+            errors.append(repr(err))
+    return run
+threads = [threading.Thread(target=guarded(f)) for f in (truth, plan)]
 [t.start() for t in threads]
 [t.join() for t in threads]
 print(n)
+sys.exit(1 if errors else 0)
 """
 
 
@@ -292,9 +300,9 @@ def test_two_threads_read_the_truth_and_open_forecast_runs_without_a_crash(own_f
     # one NetCDF lock (`strandrisk.fields.file_lock`) this killed a notebook kernel in
     # libhdf5 (a fresh clone's make test, 2026-12-25); two threads as here segfaulted
     # within seconds, 4 runs of 4. In a subprocess, so a crash is a failure, not a
-    # dead test worker.
-    run = subprocess.run([sys.executable, "-c", _TWO_THREADS, str(own_files), "4"],
+    # dead test worker; an error raised in a thread exits 1.
+    run = subprocess.run([sys.executable, "-c", _TWO_THREADS, str(own_files), "5"],
                          capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, (run.returncode, run.stderr[-2000:])
     windows, forecasts = json.loads(run.stdout.strip().splitlines()[-1])
-    assert windows > 10 and forecasts > 10
+    assert windows >= 5 and forecasts >= 5, (windows, forecasts)  # both ran

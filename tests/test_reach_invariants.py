@@ -339,7 +339,6 @@ def test_obstacles_never_in_reach_do_not_move_the_front(c):
     assert front_gap_cells(a, b) <= 1.5 and front_gap_cells(b, a) <= 1.5
 
 
-
 def _leg_s(d_m, v, ueff):
     """Seconds to cross the displacement ``d_m`` (m) in the uniform current ``v`` (m/s)
     at thrust ``ueff``: the ground speed along ``d`` is ``v . e + sqrt(ueff^2 - (v x
@@ -354,11 +353,13 @@ def _leg_s(d_m, v, ueff):
 
 # The mechanism behind both cases above (measured, session of 2026-12-25). A one-cell
 # shoal in a uniform 0.27 m/s current (2.7x the thrust) towards the disc, 10 cells up
-# the disc's row: the continuum's inescapable shadow ends 0.5 (1 + v / sqrt(v^2 -
-# u^2)) = 1.75 cells upstream (the solver's inf cells: 1, right), and every start
+# the disc's row: the continuum's inescapable shadow ends 0.5 (1 + sqrt(v^2 - u^2) /
+# u) = 1.75 cells upstream (half a cell sideways at the best ratio u / sqrt(v^2 - u^2)
+# before the shoal's face; the solver's inf cells: 1, right), and every start
 # further up slips past the shoal's corner at most 0.8 h later than without it (the
-# detour below). The solver makes the row 2.5-16 h later 5-12 cells up and 4 cells
-# unreachable (NaN, 18-23 h without the shoal); first order everywhere: twice that;
+# detour below). The solver makes the starts 6-14 cells up 2.0-15.9 h later than that
+# detour and those 3-5 cells up unreachable (NaN, 18-23 h without the shoal; at 0.5
+# m/s 6.2-27.1 h, and 4 cells NaN); first order everywhere: twice that;
 # refine=2: 1.4-11 h and 3.5 cells. Why: next to a capped cell the walled scheme's
 # Godunov slope, where the current beats the thrust into it, is the upwind cap slope
 # whatever the other axis offers -- it treats the capped cell as a full square of
@@ -384,11 +385,14 @@ def test_a_shoal_delays_the_starts_up_current_of_it_by_no_more_than_the_detour(s
     hy = RES * M_PER_DEG
     current = np.array([speed, 0.0])
     # A route round the shoal's south side (shoal centre at the origin, metres): to its
-    # south-west corner, along its south side, then to the point of the centre line at
-    # the disc's radius (inside the disc): an upper bound of the trip with the shoal.
+    # south-west corner, along its south side, then on along that line (half a cell
+    # south of the centre line) to just inside the disc's edge: a feasible route with
+    # the shoal, so an upper bound of its trip.
     sw, se = np.array([-hx / 2, -hy / 2]), np.array([hx / 2, -hy / 2])
-    into_disc = np.array([(centre - shoal) * hx - RADIUS / RES * hx, se[1]])
-    tip = 0.5 * (1 + speed / np.sqrt(speed**2 - U_MAX**2))
+    r_cells = RADIUS / RES
+    into_disc = np.array([(centre - shoal - np.sqrt(r_cells**2 - 0.25) + 0.01) * hx, se[1]])
+    # The continuum's shadow (above): starts closer cannot reach at all.
+    tip = 0.5 * (1 + np.sqrt(speed**2 - U_MAX**2) / U_MAX)
     late = []
     for j in range(4, shoal - int(np.ceil(tip))):
         start = np.array([(j - shoal) * hx, 0.0])

@@ -31,8 +31,10 @@ the free tube never reaches) ``avoid`` moves the front 1 cell ahead and 0 behind
 both (the test allows 1.5), on the box's edge beside edge shoals. (A first version
 let feet outside the box raise ``A``, so the box edge acted as a shadow to be filled:
 2 and 15 cells ahead. Outside the box says nothing of the obstacles.) So an avoid
-value of its own passes both the closed form and the never-in-reach tests here, with
-a brute-force scheme; the solver's walled WENO scheme does not have it yet.
+value of its own passes analogues of both the closed-form and the never-in-reach
+tests here (against this scheme's own obstacle-free solve, on a uniform metric grid,
+steady currents, the fronts at the first time only), with a brute-force scheme; the
+solver's walled WENO scheme does not have it yet.
 
 ``solve_eulerian`` tries it in a first-order Lax-Friedrichs scheme like the solver's:
 with ``cap`` it shows the solver's defect (the row 7-25 h late or unreachable; the
