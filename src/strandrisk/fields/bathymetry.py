@@ -519,6 +519,7 @@ def _read_cache(path: Path):
 
 def _write_cache(ds: xr.Dataset, path: Path) -> None:
     enc = {v: {"zlib": True, "complevel": 1} for v in ds.data_vars}
+    ds = ds.load()  # no dask compute under the lock (`file_lock`)
     with atomic_path(path) as tmp, NETCDF_LOCK:
         ds.to_netcdf(tmp, engine="netcdf4", encoding=enc)
 

@@ -184,10 +184,11 @@ def geostrophic_currents(ssh, *, g: float = GRAVITY_MPS2,
         source = os.fspath(ssh)
         try:
             with NETCDF_LOCK, open_netcdf(source) as raw:
-                return geostrophic_currents(raw.load().assign_attrs(path=source), g=g,
-                                            equatorial_band_deg=equatorial_band_deg)
+                loaded = raw.load().assign_attrs(path=source)
         except OSError as err:
             raise ValueError(f"{source}: cannot open as NetCDF ({err})") from err
+        # (the derivation outside the lock: only the file I/O is serialised)
+        return geostrophic_currents(loaded, g=g, equatorial_band_deg=equatorial_band_deg)
     if not isinstance(ssh, xr.Dataset):
         raise ValueError(f"geostrophic_currents: need a path or an xr.Dataset, got "
                          f"{type(ssh).__name__}")

@@ -215,6 +215,7 @@ class ResultsStore:
                     f"{self.path}")
         else:
             self.records_dir.mkdir(parents=True, exist_ok=True)
+            missions = missions.load()  # no dask compute under the lock
             with NETCDF_LOCK:
                 data = missions.to_netcdf()
             write_bytes_atomic(self.path / "missions.nc", data)

@@ -261,6 +261,7 @@ def save_missions(ds: xr.Dataset, path) -> tuple[Path, Path]:
     """Write the mission set as NetCDF and CSV (same stem); atomically."""
     path = Path(path)
     nc, csv = path.with_suffix(".nc"), path.with_suffix(".csv")
+    ds = ds.load()  # no dask compute under the lock (`file_lock`)
     with atomic_path(nc) as tmp, NETCDF_LOCK:
         ds.to_netcdf(tmp)
     with atomic_path(csv) as tmp:
