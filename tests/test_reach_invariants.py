@@ -315,11 +315,11 @@ def front_gap_cells(a, b):
 # behind where shoals sit on the box's edge beside the disc's outflow: the floored
 # ghost there falls as the shoal's shadow raises the cell inland, and the edge cell
 # stops rising. Second case: 11 behind, shoals in cells adjacent to the free tube,
-# whose square the free front crosses though their centre is never reached; an
-# ablation puts the whole gap on one shoal 1.6 cells off the disc's edge, a cell clear
-# of the tube, in a current 2.7x the thrust: the mechanism of the closed-form xfail
-# below (a shoal's shadow smears up the row). Behind is pessimistic. Strict: a fix
-# turns it red.
+# whose square the free front crosses though their centre is never reached; ablations
+# put the gap on two shoals 1.6 and 2.1 cells off the disc's edge, a cell clear of the
+# tube, in a current 2.7x the thrust (one alone: 10 cells; both removed: 1): the
+# mechanism of the closed-form xfail below (a shoal's shadow smears up the row).
+# Behind is pessimistic. Strict: a fix turns it red.
 NEVER_IN_REACH = [dict(speed=0.0, heading=0.0, wave=0.3, k_deg=1.0, phase=phase, turn=0.0,
                        kind="shoals", tx=6, ty=6, seed=0) for phase in (4.125, 1.5)]
 
