@@ -85,3 +85,12 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if name := _notebook_run(item):
             item.add_marker(pytest.mark.xdist_group(name))
+
+
+@pytest.fixture(autouse=True)
+def _notebook_run_in_setup(request):
+    """A test's shared notebook run, started in its set-up: ``--durations`` then lists
+    the run as the set-up of the first test that needs it, and each test's call as its
+    own work (the render and product tests take the run in their body, by preset)."""
+    if name := _notebook_run(request.node):
+        request.getfixturevalue(name)

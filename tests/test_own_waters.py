@@ -148,32 +148,50 @@ def _preset(own_files, text=PRESET, name="gulf.yaml"):
     return path
 
 
-def test_a_preset_of_ones_own_files_runs_the_study_through_the_notebooks(own_files, tmp_path):
-    preset = _preset(own_files)
-    pipeline.run_pipeline(str(preset), figures_dir=tmp_path, progress=False)
-    out = tmp_path / "gulf"
-    records = json.loads((tmp_path / "manifest.json").read_text())
+REGION = (-89.5, -84.5, 25.5, 30.0)
+
+
+@pytest.fixture(scope="module")
+def own_waters_run(own_files, tmp_path_factory):
+    """The preset of one's own files through notebooks 01 02 04 05 06, once (its tests
+    share one xdist worker): the folder of the run."""
+    out = tmp_path_factory.mktemp("own_waters_run")
+    pipeline.run_pipeline(str(_preset(own_files)), figures_dir=out, progress=False)
+    return out
+
+
+@pytest.mark.xdist_group("own_waters_run")
+def test_a_preset_of_ones_own_files_runs_the_study_through_the_notebooks(own_waters_run):
+    records = json.loads((own_waters_run / "manifest.json").read_text())
     made = {r["notebook"] for r in records.values()}
     assert made == {"01_stranding_study.ipynb", "02_obstacles.ipynb", "04_missions.ipynb",
                     "05_controller_benchmark.ipynb", "06_statistics.ipynb"}
-    caption = (out / "table1.md").read_text()
+    caption = (own_waters_run / "gulf" / "table1.md").read_text()
     assert "REAL hindcast" in caption and "copernicus" in caption and "hycom" in caption
+
+
+@pytest.mark.xdist_group("own_waters_run")
+def test_the_missions_and_obstacles_are_the_users_own(own_waters_run):
     # the missions lie in the user's region, and the obstacles are the user's GEBCO's
     # plus the archive's land (island cells have no velocity)
     import xarray as xr
 
+    out = own_waters_run / "gulf"
     with xr.open_dataset(out / "missions.nc") as ms:
-        assert ((ms.start_lon >= -89.5) & (ms.start_lon <= -84.5)).all()
-        assert ((ms.start_lat >= 25.5) & (ms.start_lat <= 30.0)).all()
+        assert ((ms.start_lon >= REGION[0]) & (ms.start_lon <= REGION[1])).all()
+        assert ((ms.start_lat >= REGION[2]) & (ms.start_lat <= REGION[3])).all()
     with xr.open_dataset(out / "data" / "obstacles_gulf.nc") as ob:  # notebook 02's
         assert ob.attrs["elevation_source"].endswith("gebco.nc")
         assert bool(ob.obstacle.sel(lon=-87.0, lat=27.0, method="nearest"))  # the island
         assert not bool(ob.obstacle.sel(lon=-86.5, lat=26.0, method="nearest"))  # open sea
-    # every figure shows the user's waters and reads cleanly (issue 24's render checks)
+
+
+@pytest.mark.xdist_group("own_waters_run")
+def test_every_figure_of_ones_own_waters_shows_them_and_reads_cleanly(own_waters_run):
+    # issue 24's render checks, on the user's region
     from strandrisk.plotting.figure_file import read_record
 
-    region = (-89.5, -84.5, 25.5, 30.0)
-    pngs = sorted(out.glob("*.png"))
+    pngs = sorted((own_waters_run / "gulf").glob("*.png"))
     assert {"fig_missions_map.png", "stranding_rate_map.png", "fig_obstacles.png"} <= {
         p.name for p in pngs}
     for p in pngs:
@@ -181,8 +199,8 @@ def test_a_preset_of_ones_own_files_runs_the_study_through_the_notebooks(own_fil
         assert rec is not None and rec["overlaps"] == [], (p.name, rec and rec["overlaps"])
         for m in rec["maps"]:
             e = m["extent"]
-            assert (e[0] >= region[0] - 1e-6 and e[1] <= region[1] + 1e-6
-                    and e[2] >= region[2] - 1e-6 and e[3] <= region[3] + 1e-6), (p.name, e)
+            assert (e[0] >= REGION[0] - 1e-6 and e[1] <= REGION[1] + 1e-6
+                    and e[2] >= REGION[2] - 1e-6 and e[3] <= REGION[3] + 1e-6), (p.name, e)
 
 
 def test_cells_without_a_velocity_in_the_archive_are_obstacles(own_files):
