@@ -33,7 +33,7 @@ import xarray as xr
 from scipy.spatial import cKDTree
 
 from . import embedded, paths
-from .file_lock import NETCDF_LOCK, open_netcdf
+from .file_lock import NETCDF_LOCK, load_netcdf, open_netcdf
 from .files import atomic_path
 from .grid import (
     EARTH_RADIUS_M,
@@ -507,8 +507,7 @@ def _cache_path(key: str) -> Path:
 
 def _read_cache(path: Path):
     try:
-        with NETCDF_LOCK, open_netcdf(path, engine="netcdf4") as ds:
-            ds = ds.load()
+        ds = load_netcdf(path)
     except (OSError, ValueError):
         return None
     ds["obstacle"] = ds["obstacle"].astype(bool)

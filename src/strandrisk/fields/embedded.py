@@ -18,7 +18,7 @@ from pathlib import Path
 import xarray as xr
 
 from . import paths
-from .file_lock import NETCDF_LOCK, open_netcdf
+from .file_lock import load_netcdf
 from .grid import PAPER_REGION, Region, as_region
 
 ETOPO_FILE = "etopo1_region.nc"
@@ -59,8 +59,7 @@ def _path(name: str) -> Path:
 
 def _open(name: str) -> xr.Dataset:
     path = _path(name)
-    with NETCDF_LOCK, open_netcdf(path, engine="netcdf4") as ds:
-        ds = ds.load()
+    ds = load_netcdf(path)
     ds.attrs["path"] = str(path)
     return ds
 

@@ -32,7 +32,7 @@ import threading
 
 import xarray as xr
 
-__all__ = ["NETCDF_LOCK", "open_netcdf"]
+__all__ = ["NETCDF_LOCK", "load_netcdf", "open_netcdf"]
 
 _RLOCK = threading.RLock()
 
@@ -94,3 +94,12 @@ def open_netcdf(path, **kwargs) -> xr.Dataset:
                          f"got engine={engine!r}")
     with NETCDF_LOCK:
         return xr.open_dataset(path, engine="netcdf4", lock=NETCDF_LOCK, **kwargs)
+
+
+def load_netcdf(path, **kwargs) -> xr.Dataset:
+    """`xarray.load_dataset` under ``NETCDF_LOCK``: opened, read into memory, closed.
+
+    ``kwargs`` as `open_netcdf`'s.
+    """
+    with NETCDF_LOCK, open_netcdf(path, **kwargs) as ds:
+        return ds.load()

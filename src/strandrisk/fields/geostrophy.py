@@ -24,7 +24,7 @@ import os
 import numpy as np
 import xarray as xr
 
-from .file_lock import NETCDF_LOCK, open_netcdf
+from .file_lock import load_netcdf
 from .grid import EARTH_RADIUS_M, wrap_lon
 from .schema import DIMS, LAT, LON, TIME, VELOCITY_UNITS, check_currents
 
@@ -183,8 +183,7 @@ def geostrophic_currents(ssh, *, g: float = GRAVITY_MPS2,
     if isinstance(ssh, (str, os.PathLike)):
         source = os.fspath(ssh)
         try:
-            with NETCDF_LOCK, open_netcdf(source) as raw:
-                loaded = raw.load().assign_attrs(path=source)
+            loaded = load_netcdf(source).assign_attrs(path=source)
         except OSError as err:
             raise ValueError(f"{source}: cannot open as NetCDF ({err})") from err
         # (the derivation outside the lock: only the file I/O is serialised)

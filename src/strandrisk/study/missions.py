@@ -32,7 +32,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from ..fields.file_lock import NETCDF_LOCK, open_netcdf
+from ..fields.file_lock import NETCDF_LOCK, load_netcdf
 from ..fields.files import atomic_path
 from ..fields.grid import M_PER_DEG, PAPER_REGION, Region, as_region
 
@@ -272,5 +272,4 @@ def save_missions(ds: xr.Dataset, path) -> tuple[Path, Path]:
 def load_missions(path) -> xr.Dataset:
     """Read a mission set written by `save_missions`."""
     path = Path(path).with_suffix(".nc")
-    with NETCDF_LOCK, open_netcdf(path) as ds:
-        return ds.load()
+    return load_netcdf(path)
